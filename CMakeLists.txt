@@ -1,0 +1,131 @@
+cmake_minimum_required(VERSION 3.22)
+# C is enabled because PCL's CMake config pulls VTK, which wants MPI::MPI_C.
+project(lodestar VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+# The release build ships with symbols and frame pointers so that `perf record -g` gives readable stacks.
+set(CMAKE_CXX_FLAGS_RELEASE "-O2 -g -fno-omit-frame-pointer -DNDEBUG" CACHE STRING "" FORCE)
+set(CMAKE_C_FLAGS_RELEASE "-O2 -g -fno-omit-frame-pointer -DNDEBUG" CACHE STRING "" FORCE)
+
+option(LODESTAR_BUILD_TESTS "Build the doctest suite" ON)
+option(LODESTAR_SANITIZE "Build with sanitizers: address,undefined or thread" "")
+if(LODESTAR_SANITIZE)
+  add_compile_options(-fsanitize=${LODESTAR_SANITIZE} -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=${LODESTAR_SANITIZE})
+endif()
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
+find_package(Threads REQUIRED)
+find_package(TBB REQUIRED)
+find_package(Eigen3 REQUIRED NO_MODULE)
+find_package(Ceres REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(fmt REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
+find_package(MPI COMPONENTS C)
+find_package(PCL REQUIRED COMPONENTS common io filters)
+
+set(LODESTAR_WARNINGS -Wall -Wextra -Wno-unused-parameter)
+
+# One library per layer; each globs its own folder.
+file(GLOB LODESTAR_MODEL_SOURCES CONFIGURE_DEPENDS src/model/*.cpp)
+file(GLOB LODESTAR_STAGE_SOURCES CONFIGURE_DEPENDS src/stages/*.cpp)
+file(GLOB LODESTAR_SIM_SOURCES CONFIGURE_DEPENDS src/sim/*.cpp)
+file(GLOB LODESTAR_IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
+file(GLOB LODESTAR_GRAPH_SOURCES CONFIGURE_DEPENDS src/graph/*.cpp)
+
+# A layer whose folder has no sources yet is an interface library, so the tree always configures.
+function(lodestar_layer name)
+  if(ARGN)
+    add_library(${name} STATIC ${ARGN})
+    target_compile_options(${name} PRIVATE ${LODESTAR_WARNINGS})
+  else()
+    add_library(${name} INTERFACE)
+  endif()
+endfunction()
+macro(lodestar_link name)
+  get_target_property(_type ${name} TYPE)
+  if(_type STREQUAL "INTERFACE_LIBRARY")
+    target_link_libraries(${name} INTERFACE ${ARGN})
+  else()
+    target_link_libraries(${name} PUBLIC ${ARGN})
+  endif()
+endmacro()
+
+lodestar_layer(lodestar_model ${LODESTAR_MODEL_SOURCES})
+target_include_directories(lodestar_model PUBLIC ${CMAKE_SOURCE_DIR}/src)
+lodestar_link(lodestar_model Eigen3::Eigen ${OpenCV_LIBS} fmt::fmt)
+
+# Algorithms: no TBB, no I/O.
+lodestar_layer(lodestar_stages ${LODESTAR_STAGE_SOURCES})
+lodestar_link(lodestar_stages lodestar_model Ceres::ceres PkgConfig::FFTW3)
+
+lodestar_layer(lodestar_sim ${LODESTAR_SIM_SOURCES})
+lodestar_link(lodestar_sim lodestar_model lodestar_stages)
+
+lodestar_layer(lodestar_io ${LODESTAR_IO_SOURCES})
+lodestar_link(lodestar_io lodestar_model lodestar_stages yaml-cpp nlohmann_json::nlohmann_json PkgConfig::PCAP ${PCL_LIBRARIES}
+  Threads::Threads)
+if(LODESTAR_IO_SOURCES)
+  target_include_directories(lodestar_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
+  target_compile_definitions(lodestar_io PRIVATE ${PCL_DEFINITIONS})
+endif()
+
+lodestar_layer(lodestar_graph ${LODESTAR_GRAPH_SOURCES})
+lodestar_link(lodestar_graph lodestar_stages lodestar_io TBB::tbb)
+
+file(GLOB LODESTAR_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
+if(LODESTAR_APP_SOURCES)
+add_executable(lodestar ${LODESTAR_APP_SOURCES})
+target_link_libraries(lodestar PRIVATE lodestar_graph lodestar_sim CLI11::CLI11)
+target_compile_options(lodestar PRIVATE ${LODESTAR_WARNINGS})
+endif()
+
+# Where the real data sets live beside the checkout; tests skip with a message when absent.
+set(LODESTAR_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real radar data (optional)")
+
+if(LODESTAR_BUILD_TESTS)
+  enable_testing()
+  add_library(lodestar_doctest_main OBJECT tests/doctest_main.cpp)
+  file(GLOB LODESTAR_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
+  foreach(test_source ${LODESTAR_TEST_SOURCES})
+    get_filename_component(test_name ${test_source} NAME_WE)
+    add_executable(${test_name} ${test_source} $<TARGET_OBJECTS:lodestar_doctest_main>)
+    # Tests link only the layer they test (test_io_*, test_sim_*, test_stages_*), so that one layer's
+    # work in progress does not hold up another's tests.
+    if(test_name MATCHES "^test_io_")
+      target_link_libraries(${test_name} PRIVATE lodestar_io lodestar_stages)
+    elseif(test_name MATCHES "^test_sim_")
+      target_link_libraries(${test_name} PRIVATE lodestar_sim lodestar_stages lodestar_io)
+    elseif(test_name MATCHES "^test_stages_")
+      target_link_libraries(${test_name} PRIVATE lodestar_stages lodestar_sim lodestar_io)
+    else()
+      target_link_libraries(${test_name} PRIVATE lodestar_graph lodestar_sim)
+    endif()
+    target_compile_definitions(${test_name} PRIVATE
+      LODESTAR_DEFAULT_DATA_DIR="${LODESTAR_DATA_DIR}"
+      LODESTAR_BINARY_DIR="${CMAKE_BINARY_DIR}"
+      LODESTAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+    add_test(NAME ${test_name} COMMAND ${test_name})
+    set_tests_properties(${test_name} PROPERTIES TIMEOUT 900)
+  endforeach()
+endif()
+
+file(GLOB LODESTAR_PERF_SOURCES CONFIGURE_DEPENDS perf/bench_*.cpp)
+foreach(bench_source ${LODESTAR_PERF_SOURCES})
+  get_filename_component(bench_name ${bench_source} NAME_WE)
+  add_executable(${bench_name} ${bench_source})
+  target_link_libraries(${bench_name} PRIVATE lodestar_graph lodestar_sim)
+endforeach()

@@ -1,0 +1,62 @@
+#pragma once
+// The boundary between the outside world and the pipeline: a source yields frames in stream order.
+// File sources hand over the encoded PNG so that decoding runs in parallel inside the graph;
+// network sources hand over images they have already assembled.
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "model/frame.hpp"
+
+namespace lodestar::io {
+
+/// Bad input that names what is wrong, e.g. "SEQ/radar/timestamp.txt:12: timestamp not increasing".
+struct InputError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+/// One frame as the source delivers it, before decoding.
+struct SourceFrame {
+    std::uint64_t seq = 0;           ///< dense, from 0, assigned by the source
+    std::uint64_t source_index = 0;  ///< the source's own number
+    double stamp_s = 0.0;
+    std::string origin;                 ///< file path or packet description
+    std::vector<std::uint8_t> encoded;  ///< PNG bytes to decode (file sources)
+    cv::Mat image;                      ///< already decoded image (stream sources); used when `encoded` is empty
+    RadarMeta meta;
+    AzimuthTimes azimuth_times;
+    std::string error;  ///< non-empty: the source knows this frame is bad (e.g. missing file); it is skipped
+};
+
+/// Counts a source keeps of what it read, skipped or dropped, with reasons.
+struct SourceCounters {
+    std::uint64_t frames_read = 0;
+    std::map<std::string, std::uint64_t> skipped;  ///< reason -> count (frames handed on with `error`)
+    std::map<std::string, std::uint64_t> dropped;  ///< reason -> count (frames that never got a seq)
+    std::map<std::string, std::uint64_t> other;    ///< e.g. malformed packets, duplicate spokes
+};
+
+class FrameSource {
+public:
+    virtual ~FrameSource() = default;
+    /// The next frame in stream order, or nothing at the end of the stream. Throws InputError on a fatal
+    /// problem (unreadable sequence); a bad single frame is returned with `error` set instead.
+    virtual std::optional<SourceFrame> next() = 0;
+    /// Radar metadata known before the first frame (may be refined per frame).
+    virtual RadarMeta meta() const = 0;
+    virtual SourceCounters counters() const = 0;
+    /// Human-readable description, e.g. "sequence /data/voyage (1200 frames)".
+    virtual std::string describe() const = 0;
+    /// Asks a live source to stop at the next frame boundary (thread-safe). File sources may ignore it.
+    virtual void request_stop() {}
+};
+
+/// Decodes a source frame into a radar frame. Throws InputError naming the origin on a bad PNG or a size that
+/// disagrees with the metadata.
+RadarFrame decode_source_frame(SourceFrame&& source_frame);
+
+}  // namespace lodestar::io

@@ -1,0 +1,109 @@
+#include "model/config.hpp"
+
+#include <fmt/format.h>
+
+#include <stdexcept>
+
+namespace lodestar {
+
+Config preset_config(const std::string& name) {
+    Config c;
+    c.preset = name;
+    if (name == "simulator") return c;
+    if (name == "pohang") {
+        // Pohang Canal Dataset: full revolutions (no overlap), low-RCS coastlines, k = 50 (paper Sec. V).
+        c.features.k = 50;
+        c.overlap.enabled = false;
+        return c;
+    }
+    if (name == "oxford") {
+        // Navtech CTS350-X polar scans converted to Cartesian: dense, continuous RCS; k-strongest like CFEAR.
+        c.features.mode = FeatureMode::KStrongest;
+        c.features.k = 40;
+        c.features.kstrongest_z_min = 60;
+        c.overlap.enabled = false;
+        c.descriptor.enabled = true;
+        c.surface.intensity_offset = 60;
+        c.registration.cost = CostType::PointToPoint;
+        c.registration.submap_keyframes = 4;
+        return c;
+    }
+    throw std::invalid_argument(fmt::format("unknown preset '{}' (expected simulator, pohang or oxford)", name));
+}
+
+Config resolve(const Config& config, const RadarMeta& meta) {
+    Config c = config;
+    const double px = meta.resolution_m_per_px;
+    const double inscribed = meta.inscribed_range_m();
+    auto fill = [](double& value, double automatic) {
+        if (value <= 0.0) value = automatic;
+    };
+    fill(c.descriptor.min_range_m, 4.0 * px);
+    fill(c.descriptor.max_range_m, inscribed);
+    fill(c.descriptor.range_step_m, 1.0 * px);
+    if (c.features.azimuth_bins <= 0)
+        c.features.azimuth_bins = meta.spokes_per_revolution > 0 ? meta.spokes_per_revolution : 2048;
+    fill(c.features.min_range_m, 8.0 * px);
+    fill(c.features.max_range_m, inscribed);
+    fill(c.surface.radius_m, 3.0 * px);
+    fill(c.registration.loss_scale_m, 1.0 * px);
+    fill(c.registration.association_radius_m, 2.0 * c.surface.radius_m);
+    fill(c.registration.keyframe_distance_m, 4.0 * px);
+    fill(c.pipeline.map_voxel_m, 2.0 * px);
+    return c;
+}
+
+const char* to_string(FeatureMode mode) {
+    switch (mode) {
+        case FeatureMode::KStrongest: return "kstrongest";
+        case FeatureMode::Contour: return "contour";
+        case FeatureMode::KNearest: return "knearest";
+        case FeatureMode::ContourKNearest: return "contour+knearest";
+    }
+    return "?";
+}
+const char* to_string(CostType cost) {
+    switch (cost) {
+        case CostType::PointToLine: return "p2l";
+        case CostType::PointToPoint: return "p2p";
+        case CostType::PointToDistribution: return "p2d";
+    }
+    return "?";
+}
+const char* to_string(LossType loss) {
+    switch (loss) {
+        case LossType::Cauchy: return "cauchy";
+        case LossType::Huber: return "huber";
+        case LossType::None: return "none";
+    }
+    return "?";
+}
+const char* to_string(ContourRcs rcs) { return rcs == ContourRcs::High ? "high" : "low"; }
+
+FeatureMode parse_feature_mode(const std::string& t) {
+    if (t == "kstrongest") return FeatureMode::KStrongest;
+    if (t == "contour") return FeatureMode::Contour;
+    if (t == "knearest") return FeatureMode::KNearest;
+    if (t == "contour+knearest") return FeatureMode::ContourKNearest;
+    throw std::invalid_argument(
+        fmt::format("unknown feature mode '{}' (expected kstrongest, contour, knearest or contour+knearest)", t));
+}
+CostType parse_cost_type(const std::string& t) {
+    if (t == "p2l") return CostType::PointToLine;
+    if (t == "p2p") return CostType::PointToPoint;
+    if (t == "p2d") return CostType::PointToDistribution;
+    throw std::invalid_argument(fmt::format("unknown cost '{}' (expected p2l, p2p or p2d)", t));
+}
+LossType parse_loss_type(const std::string& t) {
+    if (t == "cauchy") return LossType::Cauchy;
+    if (t == "huber") return LossType::Huber;
+    if (t == "none") return LossType::None;
+    throw std::invalid_argument(fmt::format("unknown loss '{}' (expected cauchy, huber or none)", t));
+}
+ContourRcs parse_contour_rcs(const std::string& t) {
+    if (t == "high") return ContourRcs::High;
+    if (t == "low") return ContourRcs::Low;
+    throw std::invalid_argument(fmt::format("unknown contour_rcs '{}' (expected high or low)", t));
+}
+
+}  // namespace lodestar

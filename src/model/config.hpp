@@ -1,0 +1,118 @@
+#pragma once
+// The one configuration aggregate of lodestar, with documented defaults.
+//
+// Metric parameters are in metres and degrees. A metric parameter left at 0 is "auto": `resolve()` derives
+// it from the image resolution (the multiplier is documented beside the field), so one configuration works
+// for any radar without hand-tuned units. The effective (resolved) configuration is written with every run.
+#include <string>
+
+#include "model/frame.hpp"
+
+namespace lodestar {
+
+/// Which points feed the surface-point estimation (paper Tables III-V rows).
+enum class FeatureMode {
+    KStrongest,       ///< CFEAR baseline: k strongest returns above z_min per azimuth
+    Contour,          ///< contour pixels only
+    KNearest,         ///< k nearest returns per azimuth
+    ContourKNearest,  ///< k nearest contour pixels per azimuth (the paper's marine feature)
+};
+
+enum class CostType { PointToLine, PointToPoint, PointToDistribution };
+enum class LossType { Cauchy, Huber, None };
+
+/// LodeStar descriptor (Eq. 1) and its circular cross-correlation (Eq. 2).
+struct DescriptorConfig {
+    bool enabled = true;           ///< --lodestar on|off
+    int azimuth_bins = 3600;       ///< descriptor length (0.1 degree bins by default)
+    double min_range_m = 0.0;      ///< inner radius of the ray integral; 0 = auto: 4 px (skips the centre)
+    double max_range_m = 0.0;      ///< outer radius; 0 = auto: the inscribed radius of the image
+    double range_step_m = 0.0;     ///< sampling step along a ray; 0 = auto: 1 px
+    double min_confidence = 1.3;   ///< peak-to-side-lobe ratio below which theta_L is not trusted
+    double max_rotation_deg = 45;  ///< |theta_L| above this between consecutive frames is rejected
+};
+
+/// Marine features: contour, k-nearest, and the k-strongest baseline.
+struct FeatureConfig {
+    FeatureMode mode = FeatureMode::ContourKNearest;  ///< --features
+    int k = 20;                                       ///< --k: points per azimuth (paper: 10 and 50)
+    int azimuth_bins = 0;          ///< azimuth sectors for the per-azimuth selection; 0 = auto: spokes or 2048
+    double min_range_m = 0.0;      ///< returns nearer than this are ignored; 0 = auto: 8 px
+    double max_range_m = 0.0;      ///< 0 = auto: the inscribed radius
+    int kstrongest_z_min = 60;     ///< k-strongest: minimum intensity (CFEAR z_min)
+    int contour_high_threshold = 200;  ///< contour_rcs high: keep intensity >= this (high-pass)
+    int contour_low_threshold = 120;   ///< contour_rcs low: keep 0 < intensity <= this (low-pass)
+    int return_threshold = 1;          ///< intensity at or above which a pixel is a return at all
+};
+
+/// Elimination of sectors that were not refreshed since the previous image.
+struct OverlapConfig {
+    bool enabled = true;  ///< --overlap on|off
+    int sectors = 256;    ///< azimuth sectors compared between consecutive images
+    int min_returns = 8;  ///< a sector with fewer return pixels than this in both images is not judged stale
+};
+
+/// CFEAR oriented surface points.
+struct SurfaceConfig {
+    double radius_m = 0.0;         ///< cell size and neighbourhood radius r; 0 = auto: 3 px
+    int min_points = 6;            ///< minimum points within r
+    double max_condition = 1e4;    ///< reject cells with lambda_max / lambda_min above this
+    bool weight_intensity = true;  ///< weight points by intensity above intensity_offset
+    int intensity_offset = 0;      ///< w = max(I - offset, 0) when weight_intensity
+};
+
+/// Semi-direct registration (Eqs. 4-6) and keyframes.
+struct RegistrationConfig {
+    CostType cost = CostType::PointToLine;
+    LossType loss = LossType::Cauchy;  ///< Eq. 5
+    double loss_scale_m = 0.0;         ///< scale of the robust loss; 0 = auto: 1 px
+    bool similarity_weight = true;     ///< alpha of Eq. 6 (CFEAR combined weight)
+    double association_radius_m = 0.0;  ///< 0 = auto: 2 r in the first round, r afterwards
+    double max_normal_angle_deg = 30.0;
+    int min_rounds = 3;
+    int max_rounds = 8;
+    int max_solver_iterations = 20;
+    int min_correspondences = 10;  ///< fewer means a degenerate registration
+    int submap_keyframes = 3;
+    double keyframe_distance_m = 0.0;  ///< 0 = auto: 4 px
+    double keyframe_rotation_deg = 5.0;
+    bool constant_velocity_prior = true;
+    bool motion_compensation = false;  ///< de-skew points with per-spoke times (or the rotation period)
+    double max_speed_m_s = 30.0;       ///< implausible motion is rejected
+};
+
+/// Pipeline execution.
+struct PipelineConfig {
+    int threads = 0;             ///< worker threads; 0 = all cores
+    int max_frames_in_flight = 0;  ///< backpressure bound; 0 = auto: 4 x threads
+    double map_voxel_m = 0.0;    ///< voxel of map.pcd; 0 = auto: 2 px
+};
+
+/// Everything, with defaults. `preset` names the radar preset it started from.
+struct Config {
+    std::string preset = "simulator";
+    DescriptorConfig descriptor;
+    FeatureConfig features;
+    OverlapConfig overlap;
+    SurfaceConfig surface;
+    RegistrationConfig registration;
+    PipelineConfig pipeline;
+};
+
+/// A preset for a radar type: "simulator", "pohang", "oxford". Throws std::invalid_argument otherwise.
+Config preset_config(const std::string& name);
+
+/// Fills every auto (0) field from the radar metadata. Idempotent.
+Config resolve(const Config& config, const RadarMeta& meta);
+
+const char* to_string(FeatureMode mode);
+const char* to_string(CostType cost);
+const char* to_string(LossType loss);
+const char* to_string(ContourRcs rcs);
+/// Parsers throw std::invalid_argument naming the bad value.
+FeatureMode parse_feature_mode(const std::string& text);
+CostType parse_cost_type(const std::string& text);
+LossType parse_loss_type(const std::string& text);
+ContourRcs parse_contour_rcs(const std::string& text);
+
+}  // namespace lodestar

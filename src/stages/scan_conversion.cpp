@@ -1,0 +1,105 @@
+#include "stages/scan_conversion.hpp"
+
+#include <cmath>
+#include <numbers>
+#include <stdexcept>
+
+namespace lodestar {
+
+namespace {
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+double wrap_0_2pi(double a) {
+    a = std::fmod(a, kTwoPi);
+    return a < 0 ? a + kTwoPi : a;
+}
+}  // namespace
+
+double PolarGeometry::azimuth_of(int spoke) const {
+    return wrap_0_2pi(azimuth_offset_rad + direction * kTwoPi * spoke / spokes);
+}
+
+int PolarGeometry::spoke_of(double azimuth_rad) const {
+    const double u = wrap_0_2pi((azimuth_rad - azimuth_offset_rad) * direction) / kTwoPi * spokes;
+    int s = static_cast<int>(std::lround(u));
+    return s % spokes;
+}
+
+ScanConverter::ScanConverter(const PolarGeometry& polar, int size_px, double resolution_m_per_px)
+    : polar_(polar), size_px_(size_px), resolution_(resolution_m_per_px) {
+    if (polar.spokes <= 0 || polar.samples <= 1 || polar.range_step_m <= 0 || size_px <= 0 ||
+        resolution_m_per_px <= 0 || (polar.direction != 1 && polar.direction != -1))
+        throw std::invalid_argument("ScanConverter: invalid polar or Cartesian geometry");
+    const std::size_t n = static_cast<std::size_t>(size_px) * size_px;
+    index_.assign(n, -1);
+    weight_.assign(n, 0);
+    const RadarMeta m = meta();
+    for (int r = 0; r < size_px; ++r) {
+        for (int c = 0; c < size_px; ++c) {
+            const Eigen::Vector2d p = m.pixel_to_body(c, r);
+            const double range = p.norm();
+            const double u = (range - polar.first_sample_range_m) / polar.range_step_m;
+            if (u < 0.0 || u > polar.samples - 1) continue;
+            const int spoke = polar.spoke_of(std::atan2(p.y(), p.x()));
+            int bin = static_cast<int>(u);
+            double frac = u - bin;
+            if (bin >= polar.samples - 1) {
+                bin = polar.samples - 2;
+                frac = 1.0;
+            }
+            const std::size_t k = static_cast<std::size_t>(r) * size_px + c;
+            index_[k] = spoke * polar.samples + bin;
+            weight_[k] = static_cast<std::uint8_t>(std::lround(frac * 255.0));
+        }
+    }
+}
+
+RadarMeta ScanConverter::meta() const {
+    RadarMeta m;
+    m.resolution_m_per_px = resolution_;
+    m.center_x_px = (size_px_ - 1) / 2.0;
+    m.center_y_px = (size_px_ - 1) / 2.0;
+    m.image_size_px = size_px_;
+    m.spokes_per_revolution = polar_.spokes;
+    return m;
+}
+
+cv::Mat ScanConverter::convert(const cv::Mat& polar) const {
+    cv::Mat out;
+    convert(polar, out);
+    return out;
+}
+
+void ScanConverter::convert(const cv::Mat& polar, cv::Mat& cartesian) const {
+    if (polar.type() != CV_8UC1 || polar.rows != polar_.spokes || polar.cols != polar_.samples)
+        throw std::invalid_argument("ScanConverter: polar image does not match the geometry");
+    cv::Mat contiguous = polar.isContinuous() ? polar : polar.clone();
+    const std::uint8_t* src = contiguous.ptr<std::uint8_t>(0);
+    cartesian.create(size_px_, size_px_, CV_8UC1);
+    std::uint8_t* dst = cartesian.ptr<std::uint8_t>(0);
+    const std::size_t n = index_.size();
+    for (std::size_t k = 0; k < n; ++k) {
+        const std::int32_t i = index_[k];
+        if (i < 0) {
+            dst[k] = 0;
+            continue;
+        }
+        const unsigned w = weight_[k];
+        dst[k] = static_cast<std::uint8_t>((src[i] * (255u - w) + src[i + 1] * w + 127u) / 255u);
+    }
+}
+
+AzimuthTimes ScanConverter::azimuth_times(const std::vector<double>& spoke_time_s) const {
+    if (static_cast<int>(spoke_time_s.size()) != polar_.spokes)
+        throw std::invalid_argument("ScanConverter: one time per spoke expected");
+    AzimuthTimes t;
+    t.time_s.resize(spoke_time_s.size());
+    const int n = polar_.spokes;
+    for (int i = 0; i < n; ++i) {
+        // Centre of bin i, counter-clockwise from the bow.
+        const double azimuth = kTwoPi * (i + 0.5) / n;
+        t.time_s[i] = spoke_time_s[polar_.spoke_of(azimuth)];
+    }
+    return t;
+}
+
+}  // namespace lodestar

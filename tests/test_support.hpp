@@ -1,0 +1,34 @@
+#pragma once
+// Helpers shared by the tests: where the real data sets are, and scratch directories.
+#include <cstdlib>
+#include <filesystem>
+#include <random>
+#include <string>
+
+namespace lodestar::test {
+
+/// Root of the real data (`../shared/data` beside the checkout), overridable with LODESTAR_DATA_DIR.
+inline std::filesystem::path data_dir() {
+    if (const char* env = std::getenv("LODESTAR_DATA_DIR")) return env;
+    return LODESTAR_DEFAULT_DATA_DIR;
+}
+
+/// A fresh, empty scratch directory under the build tree, removed when the object dies.
+struct ScratchDir {
+    std::filesystem::path path;
+    explicit ScratchDir(const std::string& name) {
+        std::random_device rd;
+        path = std::filesystem::path(LODESTAR_BINARY_DIR) / "test-scratch" /
+               (name + "-" + std::to_string(rd()));
+        std::filesystem::remove_all(path);
+        std::filesystem::create_directories(path);
+    }
+    ~ScratchDir() {
+        std::error_code ec;
+        std::filesystem::remove_all(path, ec);
+    }
+    ScratchDir(const ScratchDir&) = delete;
+    ScratchDir& operator=(const ScratchDir&) = delete;
+};
+
+}  // namespace lodestar::test
