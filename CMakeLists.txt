@@ -45,6 +45,7 @@ file(GLOB LODESTAR_STAGE_SOURCES CONFIGURE_DEPENDS src/stages/*.cpp)
 file(GLOB LODESTAR_SIM_SOURCES CONFIGURE_DEPENDS src/sim/*.cpp)
 file(GLOB LODESTAR_IO_SOURCES CONFIGURE_DEPENDS src/io/*.cpp)
 file(GLOB LODESTAR_GRAPH_SOURCES CONFIGURE_DEPENDS src/graph/*.cpp)
+file(GLOB LODESTAR_EVAL_SOURCES CONFIGURE_DEPENDS src/eval/*.cpp)
 
 # A layer whose folder has no sources yet is an interface library, so the tree always configures.
 function(lodestar_layer name)
@@ -83,8 +84,12 @@ if(LODESTAR_IO_SOURCES)
   target_compile_definitions(lodestar_io PRIVATE ${PCL_DEFINITIONS})
 endif()
 
+# Trajectory evaluation: pure functions on trajectories.
+lodestar_layer(lodestar_eval ${LODESTAR_EVAL_SOURCES})
+lodestar_link(lodestar_eval lodestar_model)
+
 lodestar_layer(lodestar_graph ${LODESTAR_GRAPH_SOURCES})
-lodestar_link(lodestar_graph lodestar_stages lodestar_io TBB::tbb)
+lodestar_link(lodestar_graph lodestar_stages lodestar_io lodestar_eval TBB::tbb)
 
 file(GLOB LODESTAR_APP_SOURCES CONFIGURE_DEPENDS apps/*.cpp)
 if(LODESTAR_APP_SOURCES)
@@ -109,6 +114,8 @@ if(LODESTAR_BUILD_TESTS)
       target_link_libraries(${test_name} PRIVATE lodestar_io lodestar_stages)
     elseif(test_name MATCHES "^test_sim_")
       target_link_libraries(${test_name} PRIVATE lodestar_sim lodestar_stages lodestar_io)
+    elseif(test_name MATCHES "^test_eval_")
+      target_link_libraries(${test_name} PRIVATE lodestar_eval lodestar_io)
     elseif(test_name MATCHES "^test_stages_")
       target_link_libraries(${test_name} PRIVATE lodestar_stages lodestar_sim lodestar_io)
     else()
