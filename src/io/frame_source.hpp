@@ -51,6 +51,8 @@ public:
     virtual SourceCounters counters() const = 0;
     /// Human-readable description, e.g. "sequence /data/voyage (1200 frames)".
     virtual std::string describe() const = 0;
+    /// Number of frames the source will deliver, where known (sequences), for progress display.
+    virtual std::optional<std::uint64_t> expected_frames() const { return std::nullopt; }
     /// Asks a live source to stop at the next frame boundary (thread-safe). File sources may ignore it.
     virtual void request_stop() {}
 };

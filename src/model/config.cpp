@@ -46,9 +46,11 @@ Config resolve(const Config& config, const RadarMeta& meta) {
     fill(c.features.min_range_m, 8.0 * px);
     fill(c.features.max_range_m, inscribed);
     fill(c.surface.radius_m, 3.0 * px);
+    fill(c.surface.min_spread_m, c.surface.radius_m / 100.0);
     fill(c.registration.loss_scale_m, 1.0 * px);
     fill(c.registration.association_radius_m, 2.0 * c.surface.radius_m);
     fill(c.registration.keyframe_distance_m, 4.0 * px);
+    fill(c.registration.uncertain_prior_radius_m, c.registration.max_speed_m_s * 1.0);
     fill(c.pipeline.map_voxel_m, 2.0 * px);
     return c;
 }

@@ -43,6 +43,7 @@ struct FeatureConfig {
     int contour_high_threshold = 200;  ///< contour_rcs high: keep intensity >= this (high-pass)
     int contour_low_threshold = 120;   ///< contour_rcs low: keep 0 < intensity <= this (low-pass)
     int return_threshold = 1;          ///< intensity at or above which a pixel is a return at all
+    bool contour_boundary = true;      ///< contour = RCS-filtered pixels on the boundary of the return region
 };
 
 /// Elimination of sectors that were not refreshed since the previous image.
@@ -57,6 +58,7 @@ struct SurfaceConfig {
     double radius_m = 0.0;         ///< cell size and neighbourhood radius r; 0 = auto: 3 px
     int min_points = 6;            ///< minimum points within r
     double max_condition = 1e4;    ///< reject cells with lambda_max / lambda_min above this
+    double min_spread_m = 0.0;     ///< reject cells with det(C)^(1/4) below this; 0 = auto: r / 100
     bool weight_intensity = true;  ///< weight points by intensity above intensity_offset
     int intensity_offset = 0;      ///< w = max(I - offset, 0) when weight_intensity
 };
@@ -67,18 +69,27 @@ struct RegistrationConfig {
     LossType loss = LossType::Cauchy;  ///< Eq. 5
     double loss_scale_m = 0.0;         ///< scale of the robust loss; 0 = auto: 1 px
     bool similarity_weight = true;     ///< alpha of Eq. 6 (CFEAR combined weight)
-    double association_radius_m = 0.0;  ///< 0 = auto: 2 r in the first round, r afterwards
+    double association_radius_m = 0.0;  ///< first round; later rounds use half of it; 0 = auto: 2 r
     double max_normal_angle_deg = 30.0;
     int min_rounds = 3;
     int max_rounds = 8;
     int max_solver_iterations = 20;
-    int min_correspondences = 10;  ///< fewer means a degenerate registration
+    int min_correspondences = 10;  ///< fewer means a failed registration
+    /// Weakest / strongest eigenvalue of the point-to-line information matrix over (x, y, L theta) below which
+    /// the geometry does not constrain every direction (e.g. a straight featureless coast): degenerate.
+    double min_information_ratio = 0.02;
+    double min_inlier_fraction = 0.2;  ///< correspondences within loss_scale at the solution, below: failed
+    double min_matched_fraction = 0.15;  ///< source surface points with a match at the solution, below: failed
     int submap_keyframes = 3;
     double keyframe_distance_m = 0.0;  ///< 0 = auto: 4 px
     double keyframe_rotation_deg = 5.0;
     bool constant_velocity_prior = true;
     bool motion_compensation = false;  ///< de-skew points with per-spoke times (or the rotation period)
     double max_speed_m_s = 30.0;       ///< implausible motion is rejected
+    double max_yaw_rate_deg_s = 30.0;  ///< implausible rotation is rejected
+    /// Extra association radius for a frame whose prior is uncertain (the first motion, after a failure):
+    /// the first round then gates at association_radius_m + this; 0 = auto: max_speed_m_s x 1 s.
+    double uncertain_prior_radius_m = 0.0;
 };
 
 /// Pipeline execution.

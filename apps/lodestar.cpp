@@ -1,0 +1,347 @@
+// lodestar: radar-only odometry for ships. A thin command-line front end over src/graph and src/io.
+#include <CLI/CLI.hpp>
+#include <fmt/format.h>
+
+#include <atomic>
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "eval/report.hpp"
+#include "graph/run_job.hpp"
+#include "graph/simulate_job.hpp"
+#include "io/config_io.hpp"
+#include "io/plot.hpp"
+#include "io/trajectory_io.hpp"
+#include "sim/simulator.hpp"
+
+namespace fs = std::filesystem;
+using namespace lodestar;
+
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void on_signal(int) {
+    if (g_stop.exchange(true)) std::_Exit(130);  // a second Ctrl-C ends at once
+}
+
+void install_signal_handlers() {
+    std::signal(SIGINT, on_signal);
+    std::signal(SIGTERM, on_signal);
+}
+
+/// A usage error: exit status 2.
+struct UsageError : std::runtime_error {
+    using std::runtime_error::runtime_error;
+};
+
+bool parse_on_off(const std::string& flag, const std::string& value) {
+    if (value == "on" || value == "true" || value == "1") return true;
+    if (value == "off" || value == "false" || value == "0") return false;
+    throw UsageError(fmt::format("{} takes on or off, not '{}'", flag, value));
+}
+
+/// Options that override the configuration, as given on the command line.
+struct ConfigFlags {
+    std::string preset = "simulator";
+    std::string config_file;
+    int threads = -1;
+    std::string features, lodestar, overlap, cost, loss, motion_compensation;
+    int k = -1;
+    int submap = -1;
+    int max_in_flight = -1;
+
+    void add_to(CLI::App& cmd) {
+        cmd.add_option("--preset", preset, "radar preset: simulator, pohang, oxford")->capture_default_str();
+        cmd.add_option("--config", config_file, "YAML configuration (overrides the preset)");
+        cmd.add_option("--threads", threads, "worker threads (0 = all cores)");
+        cmd.add_option("--features", features, "kstrongest | contour | knearest | contour+knearest");
+        cmd.add_option("--lodestar", lodestar, "LodeStar rotation prior: on | off");
+        cmd.add_option("--overlap", overlap, "overlap elimination: on | off");
+        cmd.add_option("--k", k, "points per azimuth for k-nearest / k-strongest");
+        cmd.add_option("--cost", cost, "registration residual: p2l | p2p | p2d");
+        cmd.add_option("--loss", loss, "robust loss: cauchy | huber | none");
+        cmd.add_option("--motion-compensation", motion_compensation, "de-skew with per-spoke times: on | off");
+        cmd.add_option("--submap", submap, "keyframes in the registration submap");
+        cmd.add_option("--max-in-flight", max_in_flight, "frames in flight in the pipeline (0 = 4 x threads)");
+    }
+
+    Config build() const {
+        Config c;
+        try {
+            c = preset_config(preset);
+        } catch (const std::invalid_argument& e) {
+            throw UsageError(e.what());
+        }
+        if (!config_file.empty()) c = io::load_config_yaml(config_file, c);
+        try {
+            if (!features.empty()) c.features.mode = parse_feature_mode(features);
+            if (!cost.empty()) c.registration.cost = parse_cost_type(cost);
+            if (!loss.empty()) c.registration.loss = parse_loss_type(loss);
+        } catch (const std::invalid_argument& e) {
+            throw UsageError(e.what());
+        }
+        if (!lodestar.empty()) c.descriptor.enabled = parse_on_off("--lodestar", lodestar);
+        if (!overlap.empty()) c.overlap.enabled = parse_on_off("--overlap", overlap);
+        if (!motion_compensation.empty())
+            c.registration.motion_compensation = parse_on_off("--motion-compensation", motion_compensation);
+        if (k >= 0) {
+            if (k == 0) throw UsageError("--k must be at least 1");
+            c.features.k = k;
+        }
+        if (submap >= 0) {
+            if (submap == 0) throw UsageError("--submap must be at least 1");
+            c.registration.submap_keyframes = submap;
+        }
+        if (threads >= 0) c.pipeline.threads = threads;
+        if (max_in_flight >= 0) c.pipeline.max_frames_in_flight = max_in_flight;
+        return c;
+    }
+};
+
+/// Radar metadata for inputs without meta.yaml (original Pohang data) or to correct it.
+struct MetaFlags {
+    double resolution = 0.0;
+    std::vector<double> center;
+    std::string contour_rcs;
+    void add_to(CLI::App& cmd) {
+        cmd.add_option("--resolution", resolution, "metres per pixel, where the input has no meta.yaml");
+        cmd.add_option("--center", center, "radar position in pixels: X Y (column row)")->expected(2);
+        cmd.add_option("--contour-rcs", contour_rcs, "high | low");
+    }
+    void apply(io::SourceOptions& options) const {
+        if (resolution > 0) options.meta.resolution_m_per_px = resolution;
+        if (center.size() == 2) options.meta.center_px = Eigen::Vector2d(center[0], center[1]);
+        if (!contour_rcs.empty()) {
+            try {
+                options.meta.contour_rcs = parse_contour_rcs(contour_rcs);
+            } catch (const std::invalid_argument& e) {
+                throw UsageError(e.what());
+            }
+        }
+    }
+};
+
+void print_run_result(const graph::RunReport& r, const fs::path& out) {
+    std::printf("frames: %llu read, %llu processed, %llu skipped; %.1f frames/s on %d threads\n",
+                static_cast<unsigned long long>(r.stats.frames_read),
+                static_cast<unsigned long long>(r.stats.frames_processed),
+                static_cast<unsigned long long>(r.stats.frames_skipped),
+                r.stats.wall_time_s > 0 ? static_cast<double>(r.stats.frames_read) / r.stats.wall_time_s : 0.0,
+                r.stats.threads);
+    if (r.evaluation) std::printf("%s", eval::format_summary(*r.evaluation).c_str());
+    std::printf("outputs in %s: trajectory.tum trajectory.kitti trajectory.times.txt map.pcd trajectory.png "
+                "summary.json config.yaml\n",
+                out.string().c_str());
+}
+
+int cmd_run(const std::string& input, const fs::path& output, const ConfigFlags& flags, const MetaFlags& meta,
+            const std::string& ground_truth, bool quiet) {
+    graph::RunRequest request;
+    request.input = input;
+    request.output_dir = output;
+    request.config = flags.build();
+    meta.apply(request.source_options);
+    if (!ground_truth.empty()) request.ground_truth = ground_truth;
+    request.stop_requested = &g_stop;
+    request.progress = !quiet;
+    const graph::RunReport report = graph::run_job(request);
+    print_run_result(report, output);
+    if (!report.fatal_error.empty()) {
+        std::fprintf(stderr, "lodestar: %s\n", report.fatal_error.c_str());
+        return 1;
+    }
+    return 0;
+}
+
+int cmd_simulate(const sim::ScenarioOptions& options, const fs::path& output, int threads, bool overwrite,
+                 bool quiet) {
+    const graph::SimulateReport r = graph::simulate_to_sequence(options, output, threads, overwrite, !quiet);
+    std::printf("simulated '%s': %d frames, %.0f m of path, in %.1f s -> %s\n", options.scenario.c_str(), r.frames,
+                r.path_length_m, r.wall_time_s, output.string().c_str());
+    return 0;
+}
+
+int cmd_demo(const fs::path& output, const std::string& scenario, int frames, int threads) {
+    std::printf("lodestar demo: simulating the '%s' voyage, estimating it with the full LodeStar method, and "
+                "evaluating it against the simulator's ground truth\n",
+                scenario.c_str());
+    sim::ScenarioOptions sim_options;
+    sim_options.scenario = scenario;
+    sim_options.frames = frames;
+    const fs::path sequence = output / "sequence";
+    cmd_simulate(sim_options, sequence, threads, true, false);
+    ConfigFlags flags;
+    flags.threads = threads;
+    graph::RunRequest request;
+    request.input = sequence.string();
+    request.output_dir = output;
+    request.config = flags.build();
+    request.stop_requested = &g_stop;
+    const graph::RunReport report = graph::run_job(request);
+    print_run_result(report, output);
+    if (!report.evaluation) {
+        std::fprintf(stderr, "lodestar: demo: no evaluation could be made\n");
+        return 1;
+    }
+    return 0;
+}
+
+Trajectory read_trajectory_file(const fs::path& path, const std::string& times) {
+    std::ifstream in(path);
+    if (!in) throw io::InputError(fmt::format("{}: cannot open", path.string()));
+    std::string line;
+    while (std::getline(in, line)) {
+        if (line.empty() || line[0] == '#') continue;
+        break;
+    }
+    if (line.rfind("source_timestamp", 0) == 0) return io::read_oxford_radar_odometry(path);
+    std::istringstream fields(line);
+    int columns = 0;
+    for (std::string f; fields >> f;) ++columns;
+    if (columns == 8) return io::read_tum(path);
+    if (columns == 12) {
+        fs::path times_path = times;
+        if (times_path.empty()) {
+            times_path = path;
+            times_path.replace_extension(".times.txt");
+        }
+        if (!fs::exists(times_path))
+            throw io::InputError(fmt::format("{}: KITTI poses need a times file (--estimate-times / --groundtruth-times)"
+                                             " or {} beside them",
+                                             path.string(), times_path.string()));
+        return io::read_kitti(path, times_path);
+    }
+    throw io::InputError(fmt::format("{}: not a TUM (8 columns), KITTI (12 columns) or Oxford radar_odometry.csv "
+                                     "trajectory ({} columns on the first line)",
+                                     path.string(), columns));
+}
+
+int cmd_eval(const std::string& estimate_path, const std::string& estimate_times, const std::string& gt_path,
+             const std::string& gt_times, const std::string& json_path, const std::string& plot_path,
+             const std::string& align, double max_dt) {
+    const Trajectory estimate = read_trajectory_file(estimate_path, estimate_times);
+    const Trajectory truth = read_trajectory_file(gt_path, gt_times);
+    eval::EvaluationOptions options;
+    try {
+        options.alignment = eval::parse_alignment_mode(align);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+    }
+    if (max_dt > 0) options.association.max_time_difference_s = max_dt;
+    const eval::EvaluationReport report = eval::evaluate(estimate, truth, options);
+    std::printf("%s", eval::format_summary(report).c_str());
+    if (!json_path.empty()) {
+        std::ofstream out(json_path);
+        out << eval::to_json(report, true).dump(2) << '\n';
+        if (!out) throw std::runtime_error(fmt::format("{}: cannot write", json_path));
+    }
+    if (!plot_path.empty()) {
+        io::PlotOptions plot;
+        plot.title = fmt::format("{} vs {}", fs::path(estimate_path).filename().string(),
+                                 fs::path(gt_path).filename().string());
+        io::write_trajectory_plot(plot_path, estimate, &truth, plot);
+    }
+    return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+    CLI::App app{"lodestar: radar-only odometry for ships (LodeStar method)"};
+    app.require_subcommand(1);
+    app.set_version_flag("--version", "lodestar 0.1.0");
+
+    // run
+    auto* run = app.add_subcommand("run", "estimate the trajectory and map of a recorded or streamed voyage");
+    std::string run_input, run_output, run_gt;
+    bool run_quiet = false;
+    ConfigFlags run_flags;
+    MetaFlags run_meta;
+    run->add_option("INPUT", run_input, "sequence directory, Oxford directory, capture file or stream URI")->required();
+    run->add_option("--output", run_output, "output directory")->required();
+    run->add_option("--ground-truth", run_gt, "TUM ground truth (default: the one beside the input)");
+    run->add_flag("--quiet", run_quiet, "no progress display");
+    run_flags.add_to(*run);
+    run_meta.add_to(*run);
+
+    // simulate
+    auto* simulate = app.add_subcommand("simulate", "write a simulated voyage in the sequence format");
+    sim::ScenarioOptions sim_options;
+    std::string sim_output;
+    int sim_threads = 0;
+    bool sim_overwrite = false, sim_list = false, sim_quiet = false;
+    simulate->add_option("--scenario", sim_options.scenario, "scenario name (see --list)")->capture_default_str();
+    simulate->add_option("--output", sim_output, "sequence directory to write");
+    simulate->add_option("--frames", sim_options.frames, "frames (0 = the scenario's default)");
+    simulate->add_option("--seed", sim_options.seed, "random seed")->capture_default_str();
+    simulate->add_option("--size", sim_options.size_px, "image size in pixels")->capture_default_str();
+    simulate->add_option("--resolution", sim_options.resolution_m, "metres per pixel")->capture_default_str();
+    simulate->add_option("--threads", sim_threads, "worker threads (0 = all cores)");
+    simulate->add_flag("--overwrite", sim_overwrite, "replace an existing sequence");
+    simulate->add_flag("--list", sim_list, "list the scenarios");
+    simulate->add_flag("--quiet", sim_quiet, "no progress display");
+
+    // demo
+    auto* demo = app.add_subcommand("demo", "simulate a voyage, estimate it, evaluate it");
+    std::string demo_output = "out/demo", demo_scenario = "steep-turn-harbour";
+    int demo_frames = 0, demo_threads = 0;
+    demo->add_option("--output", demo_output, "output directory")->capture_default_str();
+    demo->add_option("--scenario", demo_scenario, "scenario")->capture_default_str();
+    demo->add_option("--frames", demo_frames, "frames (0 = the scenario's default)");
+    demo->add_option("--threads", demo_threads, "worker threads (0 = all cores)");
+
+    // eval
+    auto* evaluate = app.add_subcommand("eval", "compare a trajectory with ground truth (APE, KITTI drift)");
+    std::string ev_est, ev_est_times, ev_gt, ev_gt_times, ev_json, ev_plot, ev_align = "se2";
+    double ev_max_dt = 0.0;
+    evaluate->add_option("--estimate", ev_est, "estimated trajectory (TUM or KITTI)")->required();
+    evaluate->add_option("--estimate-times", ev_est_times, "times file of a KITTI estimate");
+    evaluate->add_option("--groundtruth", ev_gt, "ground truth (TUM, KITTI or Oxford radar_odometry.csv)")->required();
+    evaluate->add_option("--groundtruth-times", ev_gt_times, "times file of a KITTI ground truth");
+    evaluate->add_option("--json", ev_json, "write the full report as JSON");
+    evaluate->add_option("--plot", ev_plot, "write a PNG plot of both trajectories and the error");
+    evaluate->add_option("--align", ev_align, "alignment: se2 | first | none")->capture_default_str();
+    evaluate->add_option("--max-dt", ev_max_dt, "largest stamp difference for association, s");
+
+    try {
+        app.parse(argc, argv);
+    } catch (const CLI::CallForHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForAllHelp& e) {
+        return app.exit(e);
+    } catch (const CLI::CallForVersion& e) {
+        return app.exit(e);
+    } catch (const CLI::ParseError& e) {
+        std::fprintf(stderr, "lodestar: %s (see lodestar --help)\n", e.what());
+        return 2;
+    }
+
+    install_signal_handlers();
+    try {
+        if (*run) return cmd_run(run_input, run_output, run_flags, run_meta, run_gt, run_quiet);
+        if (*simulate) {
+            if (sim_list) {
+                for (const auto& name : sim::scenario_names())
+                    std::printf("%-22s %s\n", name.c_str(), sim::scenario_description(name).c_str());
+                return 0;
+            }
+            if (sim_output.empty()) throw UsageError("simulate needs --output DIR (or --list)");
+            return cmd_simulate(sim_options, sim_output, sim_threads, sim_overwrite, sim_quiet);
+        }
+        if (*demo) return cmd_demo(demo_output, demo_scenario, demo_frames, demo_threads);
+        if (*evaluate) return cmd_eval(ev_est, ev_est_times, ev_gt, ev_gt_times, ev_json, ev_plot, ev_align, ev_max_dt);
+    } catch (const UsageError& e) {
+        std::fprintf(stderr, "lodestar: %s\n", e.what());
+        return 2;
+    } catch (const std::invalid_argument& e) {
+        std::fprintf(stderr, "lodestar: %s\n", e.what());
+        return 2;
+    } catch (const std::exception& e) {
+        std::fprintf(stderr, "lodestar: %s\n", e.what());
+        return 1;
+    }
+    return 2;
+}

@@ -1,0 +1,58 @@
+# lodestar configuration (metres, degrees; 0 = auto from the image resolution)
+preset: "oxford"
+descriptor:
+  enabled: true
+  azimuth_bins: 3600
+  min_range_m: 0
+  max_range_m: 0
+  range_step_m: 0
+  min_confidence: 1.3
+  max_rotation_deg: 45
+features:
+  mode: kstrongest
+  k: 40
+  azimuth_bins: 0
+  min_range_m: 0
+  max_range_m: 0
+  kstrongest_z_min: 60
+  contour_high_threshold: 200
+  contour_low_threshold: 120
+  return_threshold: 1
+  contour_boundary: true
+overlap:
+  enabled: false
+  sectors: 256
+  min_returns: 8
+surface:
+  radius_m: 0
+  min_points: 6
+  max_condition: 10000
+  min_spread_m: 0
+  weight_intensity: true
+  intensity_offset: 60
+registration:
+  cost: p2p
+  loss: cauchy
+  loss_scale_m: 0
+  similarity_weight: true
+  association_radius_m: 0
+  max_normal_angle_deg: 30
+  min_rounds: 3
+  max_rounds: 8
+  max_solver_iterations: 20
+  min_correspondences: 10
+  min_information_ratio: 0.02
+  min_inlier_fraction: 0.2
+  min_matched_fraction: 0.15
+  submap_keyframes: 4
+  keyframe_distance_m: 0
+  keyframe_rotation_deg: 5
+  constant_velocity_prior: true
+  motion_compensation: false
+  max_speed_m_s: 30
+  max_yaw_rate_deg_s: 30
+  uncertain_prior_radius_m: 0
+pipeline:
+  threads: 0
+  max_frames_in_flight: 0
+  map_voxel_m: 0

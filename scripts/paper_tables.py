@@ -1,0 +1,150 @@
+#!/usr/bin/env python3
+"""Reproduces the structure of the LodeStar paper's Tables III-V (and the k table) on simulated voyages.
+
+Generates the scenario set with `lodestar simulate`, runs every configuration of the paper's tables with
+`lodestar run`, and writes a Markdown table of translation / rotation APE (after planar SE(2) alignment) per
+scenario, plus the trajectory plots of every run.
+
+    python3 scripts/paper_tables.py                 # all scenarios, default lengths -> out/paper-tables/
+    python3 scripts/paper_tables.py --frames 120    # shorter voyages (quick check)
+"""
+import argparse
+import datetime
+import json
+import os
+import platform
+import subprocess
+import sys
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+# Rows: (table, label, run flags). "Overlap" = overlap elimination, "LodeStar" = descriptor rotation prior.
+CONFIGS = [
+    ("III", "CFEAR (k-strongest)", dict(features="kstrongest", overlap="off", lodestar="off")),
+    ("III", "Contour", dict(features="contour", overlap="off", lodestar="off")),
+    ("III", "k-nearest", dict(features="knearest", overlap="off", lodestar="off")),
+    ("III", "Proposed (contour + k-nearest + overlap + LodeStar)",
+     dict(features="contour+knearest", overlap="on", lodestar="on")),
+    ("IV", "Contour + Overlap", dict(features="contour", overlap="on", lodestar="off")),
+    ("IV", "Contour + k-nearest", dict(features="contour+knearest", overlap="off", lodestar="off")),
+    ("IV", "Contour + LodeStar", dict(features="contour", overlap="off", lodestar="on")),
+    ("IV", "Contour + Overlap + LodeStar", dict(features="contour", overlap="on", lodestar="on")),
+    ("IV", "Contour + k-nearest + LodeStar", dict(features="contour+knearest", overlap="off", lodestar="on")),
+    ("V", "k-nearest + Overlap", dict(features="knearest", overlap="on", lodestar="off")),
+    ("V", "k-nearest + LodeStar", dict(features="knearest", overlap="off", lodestar="on")),
+    ("V", "k-nearest + Overlap + LodeStar", dict(features="knearest", overlap="on", lodestar="on")),
+]
+K_VALUES = [10, 20, 50, 100]
+
+
+def run(cmd, log):
+    with open(log, "w") as out:
+        result = subprocess.run(cmd, stdout=out, stderr=subprocess.STDOUT)
+    return result.returncode
+
+
+def slug(text):
+    return "".join(c if c.isalnum() else "-" for c in text.lower()).strip("-").replace("--", "-")
+
+
+def cell(summary):
+    if summary is None:
+        return "failed"
+    ev = summary.get("evaluation")
+    if not ev:
+        return "n/a"
+    t = ev["ape_translation_m"]["rmse"]
+    r = ev["ape_rotation_deg"]["rmse"]
+    return f"{t:.2f}/{r:.2f}"
+
+
+def main():
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--lodestar", default=os.path.join(ROOT, "build", "bin", "lodestar"))
+    parser.add_argument("--out", default=os.path.join(ROOT, "out", "paper-tables"))
+    parser.add_argument("--frames", type=int, default=0, help="frames per scenario (0 = scenario default)")
+    parser.add_argument("--scenarios", nargs="*", default=None)
+    parser.add_argument("--seed", type=int, default=1)
+    parser.add_argument("--threads", type=int, default=0)
+    parser.add_argument("--no-k-table", action="store_true")
+    args = parser.parse_args()
+
+    if not os.path.exists(args.lodestar):
+        sys.exit(f"paper_tables: {args.lodestar} not found; build first (bash scripts/build.sh)")
+    listing = subprocess.run([args.lodestar, "simulate", "--list"], capture_output=True, text=True, check=True)
+    all_scenarios = [line.split()[0] for line in listing.stdout.splitlines() if line.strip()]
+    scenarios = args.scenarios or [s for s in all_scenarios if s != "spin-in-place"]
+    os.makedirs(args.out, exist_ok=True)
+
+    # 1. The scenario set.
+    for name in scenarios:
+        seq = os.path.join(args.out, "sequences", name)
+        if os.path.exists(os.path.join(seq, "radar", "timestamp.txt")) and args.frames == 0:
+            continue
+        cmd = [args.lodestar, "simulate", "--scenario", name, "--output", seq, "--seed", str(args.seed),
+               "--overwrite", "--quiet"]
+        if args.frames:
+            cmd += ["--frames", str(args.frames)]
+        print(f"simulate {name}", flush=True)
+        if run(cmd, os.path.join(args.out, f"simulate-{name}.log")) != 0:
+            sys.exit(f"paper_tables: simulating {name} failed, see {args.out}/simulate-{name}.log")
+
+    # 2. Every configuration on every scenario.
+    runs = [(table, label, flags) for table, label, flags in CONFIGS]
+    if not args.no_k_table:
+        for k in K_VALUES:
+            runs.append(("k", f"Proposed, k={k}",
+                         dict(features="contour+knearest", overlap="on", lodestar="on", k=str(k))))
+    results = {}
+    for table, label, flags in runs:
+        for name in scenarios:
+            out_dir = os.path.join(args.out, "runs", slug(label), name)
+            cmd = [args.lodestar, "run", os.path.join(args.out, "sequences", name), "--output", out_dir, "--quiet",
+                   "--threads", str(args.threads)]
+            for key, value in flags.items():
+                cmd += [f"--{key}", value]
+            print(f"run {label} on {name}", flush=True)
+            code = run(cmd, os.path.join(args.out, f"run-{slug(label)}-{name}.log"))
+            summary = None
+            if code == 0:
+                with open(os.path.join(out_dir, "summary.json")) as f:
+                    summary = json.load(f)
+            results[(label, name)] = summary
+
+    # 3. The Markdown tables.
+    lines = [f"Measured {datetime.date.today().isoformat()} on {platform.node()} ({platform.machine()}, "
+             f"{os.cpu_count()} cores) with `python3 scripts/paper_tables.py"
+             + (f" --frames {args.frames}" if args.frames else "") + "`.",
+             "Cells: translational / rotational APE, RMSE in metres / degrees, after a planar SE(2) alignment "
+             "(as evo_ape --align).", ""]
+    paths = {}
+    for name in scenarios:
+        any_summary = next((results[(label, name)] for _, label, _ in runs if results.get((label, name))), None)
+        if any_summary and any_summary.get("evaluation"):
+            paths[name] = any_summary["evaluation"].get("ground_truth_path_length_m", 0.0)
+    header = "| Configuration | " + " | ".join(f"`{n}` ({paths.get(n, 0):.0f} m)" for n in scenarios) + " |"
+    rule = "|---|" + "---|" * len(scenarios)
+    titles = {"III": "Table III: baselines and the proposed method",
+              "IV": "Table IV: contour ablation", "V": "Table V: k-nearest ablation",
+              "k": "Table VI: number of nearest points k (proposed method)"}
+    for table in ["III", "IV", "V", "k"]:
+        rows = [(label) for t, label, _ in runs if t == table]
+        if table == "IV":
+            rows = ["Contour"] + rows
+        if table == "V":
+            rows = ["k-nearest"] + rows
+        if not rows:
+            continue
+        lines += [f"#### {titles[table]}", "", header, rule]
+        for label in rows:
+            lines.append(f"| {label} | " + " | ".join(cell(results.get((label, n))) for n in scenarios) + " |")
+        lines.append("")
+    text = "\n".join(lines)
+    with open(os.path.join(args.out, "tables.md"), "w") as f:
+        f.write(text + "\n")
+    print(text)
+    print(f"\nplots: {args.out}/runs/<configuration>/<scenario>/trajectory.png")
+
+
+if __name__ == "__main__":
+    main()

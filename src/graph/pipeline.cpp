@@ -1,0 +1,334 @@
+#include "graph/pipeline.hpp"
+
+#include <fmt/format.h>
+#include <oneapi/tbb/flow_graph.h>
+#include <oneapi/tbb/info.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <chrono>
+#include <exception>
+#include <memory>
+#include <mutex>
+#include <optional>
+
+#include "stages/descriptor.hpp"
+#include "stages/features.hpp"
+#include "stages/overlap.hpp"
+
+namespace lodestar::graph {
+
+namespace flow = oneapi::tbb::flow;
+using Clock = std::chrono::steady_clock;
+
+namespace {
+
+/// Everything the parallel stages need for one image geometry, built once and shared read-only.
+struct StageKit {
+    RadarMeta meta;
+    Config config;  ///< resolved against `meta`
+    FeatureExtractor features;
+    DescriptorExtractor descriptor;
+    DescriptorCorrelator correlator;
+    PixelSectorMap overlap_sectors;
+
+    StageKit(const RadarMeta& m, const Config& c)
+        : meta(m),
+          config(resolve(c, m)),
+          features(m, config.features),
+          descriptor(m, config.descriptor),
+          correlator(config.descriptor.azimuth_bins, config.descriptor),
+          overlap_sectors(m, config.overlap.sectors) {}
+};
+
+bool same_geometry(const RadarMeta& a, const RadarMeta& b) {
+    return a.resolution_m_per_px == b.resolution_m_per_px && a.center_x_px == b.center_x_px &&
+           a.center_y_px == b.center_y_px && a.image_size_px == b.image_size_px && a.contour_rcs == b.contour_rcs &&
+           a.spokes_per_revolution == b.spokes_per_revolution;
+}
+
+/// One frame travelling through the graph. Parallel stages write disjoint fields.
+struct FrameWork {
+    std::uint64_t seq = 0;
+    io::SourceFrame source;
+    RadarFrame frame;
+    std::shared_ptr<const StageKit> kit;
+    StaleSectors stale;
+    bool has_stale = false;
+    PointCloud points;
+    std::optional<DescriptorSpectrum> spectrum;
+    std::string failure;           ///< empty while the frame is healthy
+    std::string failure_category;  ///< counting key
+    std::array<double, kStageCount> stage_seconds{};
+    Clock::time_point admitted;
+
+    bool failed() const { return !failure.empty(); }
+    void fail(std::string category, std::string message) {
+        if (failed()) return;
+        failure_category = std::move(category);
+        failure = std::move(message);
+    }
+};
+using WorkPtr = std::shared_ptr<FrameWork>;
+
+/// Runs `body` on a healthy frame, timing it into `stage`; an exception marks the frame failed instead of
+/// tearing down the graph.
+template <typename Body>
+void run_stage(FrameWork& w, Stage stage, const char* category, Body&& body) {
+    if (w.failed()) return;
+    const auto t0 = Clock::now();
+    try {
+        body();
+    } catch (const std::exception& e) {
+        w.fail(category, e.what());
+    }
+    w.stage_seconds[static_cast<int>(stage)] += std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// State that outlives the node bodies (the graph copies bodies).
+struct PipelineState {
+    io::FrameSource& source;
+    const Config& config;
+    const PipelineControl& control;
+    PipelineStats stats;
+
+    std::uint64_t next_seq = 0;
+    std::exception_ptr source_error;
+    std::atomic<int> in_flight{0};
+
+    // Ordered overlap stage.
+    std::shared_ptr<const StageKit> kit;
+    cv::Mat prev_image;
+    AzimuthTimes prev_times;
+    bool has_prev = false;
+
+    // Serial registration stage.
+    std::unique_ptr<Odometry> odometry;
+    std::optional<DescriptorSpectrum> prev_spectrum;
+
+    PipelineState(io::FrameSource& s, const Config& c, const PipelineControl& ctl)
+        : source(s), config(c), control(ctl) {}
+
+    std::shared_ptr<const StageKit> kit_for(const RadarMeta& meta) {
+        if (!kit || !same_geometry(kit->meta, meta)) {
+            kit = std::make_shared<const StageKit>(meta, config);
+            if (!stats.config_resolved) {
+                stats.effective_config = kit->config;
+                stats.config_resolved = true;
+            }
+        }
+        return kit;
+    }
+};
+
+WorkPtr read_next(PipelineState& st, oneapi::tbb::flow_control& fc) {
+    if (st.control.stop_requested && st.control.stop_requested->load()) {
+        st.source.request_stop();
+        fc.stop();
+        return {};
+    }
+    const auto t0 = Clock::now();
+    std::optional<io::SourceFrame> next;
+    try {
+        next = st.source.next();
+    } catch (...) {
+        st.source_error = std::current_exception();
+        fc.stop();
+        return {};
+    }
+    if (!next) {
+        fc.stop();
+        return {};
+    }
+    auto w = std::make_shared<FrameWork>();
+    w->seq = st.next_seq++;
+    w->source = std::move(*next);
+    w->admitted = t0;
+    if (!w->source.error.empty())
+        w->fail("source", fmt::format("{}: {}", w->source.origin, w->source.error));
+    w->stage_seconds[static_cast<int>(Stage::Read)] = std::chrono::duration<double>(Clock::now() - t0).count();
+    const int now_in_flight = ++st.in_flight;
+    if (now_in_flight > st.stats.peak_frames_in_flight) st.stats.peak_frames_in_flight = now_in_flight;
+    return w;
+}
+
+void decode(FrameWork& w) {
+    run_stage(w, Stage::Decode, "decode", [&] { w.frame = io::decode_source_frame(std::move(w.source)); });
+    w.source = io::SourceFrame{};  // release the encoded bytes
+}
+
+void eliminate_overlap(PipelineState& st, FrameWork& w) {
+    run_stage(w, Stage::Overlap, "overlap", [&] {
+        w.kit = st.kit_for(w.frame.meta);
+        const OverlapConfig& cfg = w.kit->config.overlap;
+        if (cfg.enabled && st.has_prev) {
+            if (!w.frame.azimuth_times.empty() && !st.prev_times.empty())
+                w.stale = stale_from_times(st.prev_times, w.frame.azimuth_times, cfg.sectors);
+            else
+                w.stale = detect_stale_sectors(st.prev_image, w.frame.image, w.kit->overlap_sectors, cfg);
+            w.has_stale = true;
+        }
+        st.prev_image = w.frame.image;
+        st.prev_times = w.frame.azimuth_times;
+        st.has_prev = true;
+    });
+}
+
+void extract(FrameWork& w) {
+    run_stage(w, Stage::Features, "features", [&] {
+        w.points = w.kit->features.extract(w.frame.image, w.has_stale ? &w.stale : nullptr);
+    });
+}
+
+void describe(FrameWork& w) {
+    run_stage(w, Stage::Descriptor, "descriptor", [&] {
+        if (!w.kit->config.descriptor.enabled) return;
+        w.spectrum = w.kit->correlator.spectrum(w.kit->descriptor.compute(w.frame.image));
+    });
+}
+
+/// The one serial algorithm: LodeStar correlation with the previous frame (Eq. 2) and registration.
+OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<RotationEstimate>& lodestar) {
+    OdometryOutput out;
+    run_stage(w, Stage::Registration, "registration", [&] {
+        if (!st.odometry) st.odometry = std::make_unique<Odometry>(w.kit->config);
+        OdometryInput in;
+        in.seq = w.seq;
+        in.stamp_s = w.frame.stamp_s;
+        in.points = std::move(w.points);
+        in.azimuth_times = w.frame.azimuth_times;
+        in.meta = w.frame.meta;
+        if (w.spectrum && st.prev_spectrum) {
+            lodestar = w.kit->correlator.correlate(*st.prev_spectrum, *w.spectrum);
+            if (lodestar->valid) in.theta_L_rad = lodestar->theta_rad;
+        }
+        if (w.spectrum) st.prev_spectrum = std::move(w.spectrum);
+        out = st.odometry->process(in);
+    });
+    if (w.failed()) {
+        const double stamp = w.frame.stamp_s != 0.0 ? w.frame.stamp_s : w.source.stamp_s;
+        if (st.odometry) {
+            out = st.odometry->skip(w.seq, stamp, w.failure);
+        } else {
+            out = OdometryOutput{};
+            out.seq = w.seq;
+            out.stamp_s = stamp;
+            out.status = OdometryOutput::Status::Failed;
+            out.message = w.failure;
+        }
+    }
+    return out;
+}
+
+}  // namespace
+
+PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const PipelineControl& control) {
+    const int threads = config.pipeline.threads > 0 ? config.pipeline.threads : oneapi::tbb::info::default_concurrency();
+    const int max_in_flight = config.pipeline.max_frames_in_flight > 0 ? config.pipeline.max_frames_in_flight : 4 * threads;
+    PipelineState st(source, config, control);
+    st.stats.threads = threads;
+    st.stats.max_frames_in_flight = max_in_flight;
+    const auto t_start = Clock::now();
+
+    oneapi::tbb::task_arena arena(threads);
+    arena.execute([&] {
+        flow::graph g;
+        flow::input_node<WorkPtr> reader(g, [&st](oneapi::tbb::flow_control& fc) { return read_next(st, fc); });
+        flow::limiter_node<WorkPtr, int> admission(g, static_cast<std::size_t>(max_in_flight));
+        flow::function_node<WorkPtr, WorkPtr> decoder(g, flow::unlimited, [](WorkPtr w) {
+            decode(*w);
+            return w;
+        });
+        auto by_seq = [](const WorkPtr& w) { return static_cast<std::size_t>(w->seq); };
+        flow::sequencer_node<WorkPtr> decoded_in_order(g, by_seq);
+        flow::function_node<WorkPtr, WorkPtr> overlap(g, flow::serial, [&st](WorkPtr w) {
+            eliminate_overlap(st, *w);
+            return w;
+        });
+        flow::function_node<WorkPtr, WorkPtr> features(g, flow::unlimited, [](WorkPtr w) {
+            extract(*w);
+            return w;
+        });
+        flow::function_node<WorkPtr, WorkPtr> descriptor(g, flow::unlimited, [](WorkPtr w) {
+            describe(*w);
+            return w;
+        });
+        flow::join_node<std::tuple<WorkPtr, WorkPtr>, flow::key_matching<std::size_t>> join(g, by_seq, by_seq);
+        flow::function_node<std::tuple<WorkPtr, WorkPtr>, WorkPtr> merge(
+            g, flow::unlimited, [](const std::tuple<WorkPtr, WorkPtr>& both) {
+                WorkPtr w = std::get<0>(both);
+                w->frame.image.release();  // features and descriptor are done with the pixels
+                return w;
+            });
+        flow::sequencer_node<WorkPtr> extracted_in_order(g, by_seq);
+        flow::function_node<WorkPtr, std::shared_ptr<FrameOutcome>> registration(
+            g, flow::serial, [&st](WorkPtr w) {
+                auto outcome = std::make_shared<FrameOutcome>();
+                std::optional<RotationEstimate> lodestar;
+                outcome->odometry = register_frame(st, *w, lodestar);
+                outcome->seq = w->seq;
+                outcome->source_index = w->frame.source_index;
+                outcome->stamp_s = outcome->odometry.stamp_s;
+                outcome->origin = w->frame.origin.empty() ? w->source.origin : w->frame.origin;
+                outcome->processed = !w->failed();
+                outcome->skip_reason = w->failure;
+                outcome->skip_category = w->failure_category;
+                outcome->stale_sectors = w->has_stale ? w->stale.count() : 0;
+                if (lodestar) outcome->lodestar = LodestarReport{lodestar->theta_rad, lodestar->confidence, lodestar->valid};
+                outcome->stage_seconds = w->stage_seconds;
+                outcome->latency_s = std::chrono::duration<double>(Clock::now() - w->admitted).count();
+                return outcome;
+            });
+        auto outcome_seq = [](const std::shared_ptr<FrameOutcome>& o) { return static_cast<std::size_t>(o->seq); };
+        flow::sequencer_node<std::shared_ptr<FrameOutcome>> outcomes_in_order(g, outcome_seq);
+        flow::function_node<std::shared_ptr<FrameOutcome>, int> sink(
+            g, flow::serial, [&st](const std::shared_ptr<FrameOutcome>& o) {
+                const auto t0 = Clock::now();
+                if (st.control.on_frame) st.control.on_frame(*o);
+                o->stage_seconds[static_cast<int>(Stage::Output)] =
+                    std::chrono::duration<double>(Clock::now() - t0).count();
+                ++st.stats.frames_read;
+                if (o->processed) {
+                    ++st.stats.frames_processed;
+                } else {
+                    ++st.stats.frames_skipped;
+                    ++st.stats.skipped[o->skip_category.empty() ? "unknown" : o->skip_category];
+                }
+                for (int s = 0; s < kStageCount; ++s)
+                    if (o->processed || o->stage_seconds[s] > 0) st.stats.stage_latency[s].add(o->stage_seconds[s]);
+                st.stats.frame_latency.add(o->latency_s);
+                --st.in_flight;
+                return 1;
+            });
+
+        flow::make_edge(reader, admission);
+        flow::make_edge(admission, decoder);
+        flow::make_edge(decoder, decoded_in_order);
+        flow::make_edge(decoded_in_order, overlap);
+        flow::make_edge(overlap, features);
+        flow::make_edge(overlap, descriptor);
+        flow::make_edge(features, flow::input_port<0>(join));
+        flow::make_edge(descriptor, flow::input_port<1>(join));
+        flow::make_edge(join, merge);
+        flow::make_edge(merge, extracted_in_order);
+        flow::make_edge(extracted_in_order, registration);
+        flow::make_edge(registration, outcomes_in_order);
+        flow::make_edge(outcomes_in_order, sink);
+        flow::make_edge(sink, admission.decrementer());
+
+        reader.activate();
+        g.wait_for_all();
+    });
+    st.stats.wall_time_s = std::chrono::duration<double>(Clock::now() - t_start).count();
+    if (st.source_error) {
+        // Frames before the fatal error were all processed and handed to the sink; the caller decides
+        // whether to write outputs before reporting the error.
+        try {
+            std::rethrow_exception(st.source_error);
+        } catch (const std::exception& e) {
+            throw PipelineSourceError(e.what(), std::move(st.stats));
+        }
+    }
+    return st.stats;
+}
+
+}  // namespace lodestar::graph

@@ -1,0 +1,81 @@
+#pragma once
+// The oneTBB flow graph that streams radar frames through the stages of src/stages:
+//
+//   source -> limiter (frames in flight) -> decode (parallel) -> sequencer -> overlap elimination (ordered)
+//     -> { features (parallel) , LodeStar descriptor + FFT (parallel) } -> join -> sequencer
+//     -> correlation + registration (the only serial algorithm) -> output sink (ordered) -> limiter release
+//
+// A frame that fails anywhere still travels as a placeholder carrying its sequence number and the reason,
+// so the sequencers never stall, and it is reported. The trajectory is identical for any thread count.
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <map>
+#include <optional>
+#include <string>
+
+#include "graph/stage_timing.hpp"
+#include "io/frame_source.hpp"
+#include "model/config.hpp"
+#include "stages/odometry.hpp"
+
+namespace lodestar::graph {
+
+/// The LodeStar rotation between the previous and this frame (Eq. 2), as computed.
+struct LodestarReport {
+    double theta_rad = 0.0;
+    double confidence = 0.0;
+    bool valid = false;
+};
+
+/// What the pipeline hands the sink for every frame, in sequence order.
+struct FrameOutcome {
+    std::uint64_t seq = 0;
+    std::uint64_t source_index = 0;
+    double stamp_s = 0.0;
+    std::string origin;
+    bool processed = false;    ///< false: skipped, `skip_reason` says why (the pose is the motion model's)
+    std::string skip_reason;   ///< one line naming the frame and the problem
+    std::string skip_category; ///< short key for counting (e.g. "decode", "registration")
+    int stale_sectors = 0;
+    std::optional<LodestarReport> lodestar;  ///< theta_L and its confidence, when computed
+    OdometryOutput odometry;
+    std::array<double, kStageCount> stage_seconds{};
+    double latency_s = 0.0;  ///< admission to output
+};
+
+/// Counters and timing of one run.
+struct PipelineStats {
+    std::uint64_t frames_read = 0;
+    std::uint64_t frames_processed = 0;
+    std::map<std::string, std::uint64_t> skipped;  ///< category -> count
+    std::uint64_t frames_skipped = 0;
+    double wall_time_s = 0.0;
+    int threads = 0;
+    int max_frames_in_flight = 0;
+    int peak_frames_in_flight = 0;
+    std::array<LatencyHistogram, kStageCount> stage_latency;
+    LatencyHistogram frame_latency;
+    Config effective_config;  ///< resolved against the first frame's metadata
+    bool config_resolved = false;
+};
+
+/// A fatal source error (e.g. a malformed timestamp file part way through); carries the statistics of the
+/// frames before it, which were all processed.
+struct PipelineSourceError : io::InputError {
+    PipelineStats stats;
+    PipelineSourceError(const std::string& message, PipelineStats s) : io::InputError(message), stats(std::move(s)) {}
+};
+
+struct PipelineControl {
+    /// Set from a signal handler or another thread: the source stops, frames in flight finish.
+    std::atomic<bool>* stop_requested = nullptr;
+    /// Called in order for every frame (serially, from a worker thread).
+    std::function<void(const FrameOutcome&)> on_frame;
+};
+
+/// Runs the whole source through the graph with `config.pipeline.threads` workers in a task arena.
+/// Fatal source errors (io::InputError) propagate after the frames in flight are finished.
+PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const PipelineControl& control);
+
+}  // namespace lodestar::graph

@@ -1,0 +1,73 @@
+#include "graph/simulate_job.hpp"
+
+#include <oneapi/tbb/info.h>
+#include <oneapi/tbb/parallel_pipeline.h>
+#include <oneapi/tbb/task_arena.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "io/process_info.hpp"
+#include "io/progress.hpp"
+#include "io/sequence.hpp"
+
+namespace lodestar::graph {
+
+SimulateReport simulate_to_sequence(const sim::ScenarioOptions& options, const std::filesystem::path& sequence_dir,
+                                    int threads, bool overwrite, bool progress) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const sim::Simulator simulator(options);
+    io::SequenceWriterOptions writer_options;
+    writer_options.overwrite = overwrite;
+    io::SequenceWriter writer(sequence_dir, simulator.meta(), writer_options);
+    const int n = simulator.frame_count();
+    const int workers = threads > 0 ? threads : oneapi::tbb::info::default_concurrency();
+    io::Progress bar("lodestar simulate", static_cast<std::uint64_t>(n), progress && io::stderr_is_terminal());
+
+    // Render in parallel, write in order; at most 2 x workers frames in memory.
+    int next = 0, written = 0;
+    oneapi::tbb::task_arena arena(workers);
+    arena.execute([&] {
+        oneapi::tbb::parallel_pipeline(
+            static_cast<std::size_t>(2 * workers),
+            oneapi::tbb::make_filter<void, int>(oneapi::tbb::filter_mode::serial_in_order,
+                                                [&](oneapi::tbb::flow_control& fc) {
+                                                    if (next >= n) {
+                                                        fc.stop();
+                                                        return 0;
+                                                    }
+                                                    return next++;
+                                                }) &
+                oneapi::tbb::make_filter<int, RadarFrame>(oneapi::tbb::filter_mode::parallel,
+                                                          [&](int i) {
+                                                              sim::Simulator::Frame f = simulator.render(i);
+                                                              RadarFrame frame;
+                                                              frame.seq = static_cast<std::uint64_t>(i);
+                                                              frame.source_index = static_cast<std::uint64_t>(i);
+                                                              frame.stamp_s = f.stamp_s;
+                                                              frame.image = std::move(f.image);
+                                                              frame.meta = simulator.meta();
+                                                              frame.azimuth_times = std::move(f.azimuth_times);
+                                                              return frame;
+                                                          }) &
+                oneapi::tbb::make_filter<RadarFrame, void>(oneapi::tbb::filter_mode::serial_in_order,
+                                                           [&](const RadarFrame& frame) {
+                                                               writer.write(frame);
+                                                               ++written;
+                                                               if (progress) bar.update(written, 0);
+                                                           }));
+    });
+    const Trajectory truth = simulator.ground_truth();
+    writer.write_ground_truth(truth);
+    writer.finish();
+    if (progress) bar.finish(written, 0);
+
+    SimulateReport report;
+    report.frames = written;
+    for (std::size_t i = 1; i < truth.size(); ++i)
+        report.path_length_m += std::hypot(truth[i].pose.x - truth[i - 1].pose.x, truth[i].pose.y - truth[i - 1].pose.y);
+    report.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return report;
+}
+
+}  // namespace lodestar::graph

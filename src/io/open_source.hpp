@@ -1,0 +1,47 @@
+#pragma once
+// Opening an input by name: a sequence directory, an Oxford directory, or (registered by other modules) a stream
+// such as "navico://...", "tcp://..." or a .pcap file.
+//
+// Adding a kind of input: write a SourceKind (a name, a one-line description of what it expects, a predicate that
+// recognises the input string and a factory) and add it to builtin_source_kinds() in open_source.cpp, or call
+// register_source_kind() at start-up (apps/). Kinds are tried in order; registered kinds before built-in ones.
+// (Static self-registration from a .cpp in a static library is not reliable: the linker may drop the object.)
+#include <filesystem>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "io/frame_source.hpp"
+#include "io/oxford.hpp"
+#include "io/sequence.hpp"
+
+namespace lodestar::io {
+
+/// Everything a source may need to know that the input itself does not say.
+struct SourceOptions {
+    MetaOverrides meta;           ///< radar metadata overrides (Pohang data has no meta.yaml)
+    OxfordSourceOptions oxford;   ///< Oxford polar scans: range resolution, encoder size, Cartesian grid
+};
+
+/// One kind of input.
+struct SourceKind {
+    std::string name;         ///< e.g. "sequence"
+    std::string expects;      ///< e.g. "a directory with radar/timestamp.txt"
+    std::function<bool(const std::string& input)> matches;
+    std::function<std::unique_ptr<FrameSource>(const std::string& input, const SourceOptions& options)> open;
+};
+
+/// The kinds known to open_source, registered ones first. Thread-safe.
+std::vector<SourceKind> source_kinds();
+/// Adds a kind of input, tried before the built-in ones. Thread-safe.
+void register_source_kind(SourceKind kind);
+
+/// True when `input` starts with "<scheme>://".
+bool has_scheme(const std::string& input, const std::string& scheme);
+
+/// Opens the first kind that matches `input`. Throws InputError saying what was found and what was expected
+/// when none does, or the source's own InputError when the input is recognised but bad.
+std::unique_ptr<FrameSource> open_source(const std::string& input, const SourceOptions& options = {});
+
+}  // namespace lodestar::io

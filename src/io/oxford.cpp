@@ -1,0 +1,263 @@
+#include "io/oxford.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <opencv2/imgcodecs.hpp>
+
+namespace lodestar::io {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr int kMetadataColumns = 11;
+constexpr double kTwoPi = 2.0 * std::numbers::pi;
+
+double wrap_0_2pi(double a) {
+    a = std::fmod(a, kTwoPi);
+    return a < 0 ? a + kTwoPi : a;
+}
+
+std::string_view trim(std::string_view s) {
+    const auto first = s.find_first_not_of(" \t\r\n");
+    if (first == std::string_view::npos) return {};
+    const auto last = s.find_last_not_of(" \t\r\n");
+    return s.substr(first, last - first + 1);
+}
+
+}  // namespace
+
+OxfordPolarScan decode_oxford_polar(const cv::Mat& raw, const std::string& origin, const OxfordPolarOptions& options) {
+    if (options.encoder_size <= 0 || !(options.range_resolution_m > 0))
+        throw std::invalid_argument("Oxford polar options: encoder_size and range_resolution_m must be positive");
+    if (raw.empty()) throw InputError(fmt::format("{}: no image data", origin));
+    if (raw.type() != CV_8UC1)
+        throw InputError(fmt::format("{}: polar scan is not 8-bit single-channel (OpenCV type {})", origin,
+                                     raw.type()));
+    if (raw.cols <= kMetadataColumns + 1)
+        throw InputError(fmt::format("{}: polar scan is {} columns wide; expected {} metadata columns and range bins",
+                                     origin, raw.cols, kMetadataColumns));
+    const int bins = raw.cols - kMetadataColumns;
+    if (options.expected_bins > 0 && bins != options.expected_bins)
+        throw InputError(fmt::format("{}: polar scan is {} columns wide, expected {} ({} + {} bins)", origin,
+                                     raw.cols, kMetadataColumns + options.expected_bins, kMetadataColumns,
+                                     options.expected_bins));
+    OxfordPolarScan scan;
+    scan.range_resolution_m = options.range_resolution_m;
+    const int rows = raw.rows;
+    scan.spoke_time_s.resize(rows);
+    scan.spoke_azimuth_rad.resize(rows);
+    scan.valid.resize(rows);
+    scan.encoder.resize(rows);
+    // The unit of the stamps (µs for Oxford and Boreas, ns for MulRan) is detected from the first row.
+    double ticks_per_second = 0.0;
+    std::int64_t previous = 0;
+    for (int r = 0; r < rows; ++r) {
+        const std::uint8_t* p = raw.ptr<std::uint8_t>(r);
+        std::uint64_t t = 0;
+        for (int i = 7; i >= 0; --i) t = (t << 8) | p[i];
+        const auto stamp = static_cast<std::int64_t>(t);
+        const int encoder = p[8] | (p[9] << 8);
+        if (r == 0) ticks_per_second = std::abs(static_cast<double>(stamp)) > 1e17 ? 1e9 : 1e6;
+        if (stamp <= 0)
+            throw InputError(fmt::format("{}: row {}: time stamp {} is not a positive UNIX time", origin, r, stamp));
+        if (r > 0 && stamp < previous)
+            throw InputError(fmt::format("{}: row {}: spoke time {} goes backwards (previous {})", origin, r, stamp,
+                                         previous));
+        if (encoder >= options.encoder_size)
+            throw InputError(fmt::format("{}: row {}: encoder count {} outside [0, {})", origin, r, encoder,
+                                         options.encoder_size));
+        previous = stamp;
+        scan.spoke_time_s[r] = static_cast<double>(stamp) / ticks_per_second;
+        scan.encoder[r] = encoder;
+        // Oxford: azimuth = encoder / encoder_size * 2 pi, clockwise from forward; lodestar counts counter-clockwise.
+        scan.spoke_azimuth_rad[r] = wrap_0_2pi(-kTwoPi * encoder / options.encoder_size);
+        scan.valid[r] = p[10] == 255;
+    }
+    scan.power = raw.colRange(kMetadataColumns, raw.cols).clone();
+    (void)bins;
+    return scan;
+}
+
+OxfordPolarScan read_oxford_polar(const fs::path& path, const OxfordPolarOptions& options) {
+    std::error_code ec;
+    if (!fs::is_regular_file(path, ec)) throw InputError(fmt::format("{}: file not found", path.string()));
+    cv::Mat raw;
+    try {
+        raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception& e) {
+        throw InputError(fmt::format("{}: cannot decode PNG: {}", path.string(), e.what()));
+    }
+    if (raw.empty()) throw InputError(fmt::format("{}: not a readable PNG (truncated or corrupt?)", path.string()));
+    return decode_oxford_polar(raw, path.string(), options);
+}
+
+bool is_oxford_dir(const fs::path& dir) {
+    std::error_code ec;
+    return fs::is_regular_file(dir / "radar.timestamps", ec) && fs::is_directory(dir / "radar", ec);
+}
+
+OxfordSource::OxfordSource(fs::path dir, const OxfordSourceOptions& options)
+    : dir_(std::move(dir)), options_(options) {
+    if (options.cartesian_size_px <= 0 || options.cartesian_resolution_m_per_px < 0)
+        throw std::invalid_argument("OxfordSource: Cartesian size must be positive and resolution not negative");
+    const fs::path timestamps = dir_ / "radar.timestamps";
+    timestamps_.open(timestamps, std::ios::binary);
+    if (!timestamps_) throw InputError(fmt::format("{}: cannot open file", timestamps.string()));
+    std::string line;
+    while (std::getline(timestamps_, line))
+        if (!trim(line).empty()) ++frame_count_;
+    timestamps_.clear();
+    timestamps_.seekg(0);
+
+    first_entry_ = read_entry();
+    if (!first_entry_) throw InputError(fmt::format("{}: no scans listed", timestamps.string()));
+    const fs::path first_png = dir_ / "radar" / fmt::format("{}.png", first_entry_->stamp_us);
+    first_scan_ = read_oxford_polar(first_png, options_.polar);
+    const OxfordPolarScan& scan = *first_scan_;
+    bins_ = scan.power.cols;
+    options_.polar.expected_bins = bins_;
+    const int rows = static_cast<int>(scan.encoder.size());
+    if (rows < 2) throw InputError(fmt::format("{}: fewer than 2 spokes", first_png.string()));
+
+    // The azimuth grid: the median encoder step between consecutive rows gives the spoke count.
+    const int e = options_.polar.encoder_size;
+    std::vector<int> steps;
+    for (int r = 1; r < rows; ++r) steps.push_back(((scan.encoder[r] - scan.encoder[r - 1]) % e + e) % e);
+    std::nth_element(steps.begin(), steps.begin() + steps.size() / 2, steps.end());
+    const int step = steps[steps.size() / 2];
+    if (step <= 0) throw InputError(fmt::format("{}: encoder counts do not advance", first_png.string()));
+    PolarGeometry polar;
+    polar.spokes = static_cast<int>(std::lround(static_cast<double>(e) / step));
+    polar.samples = bins_;
+    polar.range_step_m = options_.polar.range_resolution_m;
+    polar.first_sample_range_m = 0.5 * options_.polar.range_resolution_m;  // bin centres (dev-kit convention)
+    polar.direction = -1;
+    polar.azimuth_offset_rad = wrap_0_2pi(-kTwoPi * (scan.encoder[0] % step) / e);
+    double resolution = options_.cartesian_resolution_m_per_px;
+    if (resolution <= 0) resolution = polar.max_range_m() / ((options_.cartesian_size_px - 1) / 2.0);
+    converter_ = std::make_unique<ScanConverter>(polar, options_.cartesian_size_px, resolution);
+    meta_ = converter_->meta();
+    meta_.contour_rcs = options_.contour_rcs;
+    const double span = scan.spoke_time_s.back() - scan.spoke_time_s.front();
+    if (span > 0) meta_.rotation_period_s = span * rows / (rows - 1.0);
+}
+
+OxfordSource::~OxfordSource() = default;
+
+std::optional<OxfordSource::Entry> OxfordSource::read_entry() {
+    std::string line;
+    std::string_view text;
+    while (true) {
+        if (!std::getline(timestamps_, line)) return std::nullopt;
+        ++line_number_;
+        text = trim(line);
+        if (!text.empty()) break;
+    }
+    const std::string where = fmt::format("{}:{}", (dir_ / "radar.timestamps").string(), line_number_);
+    const auto sep = text.find_first_of(" \t");
+    const std::string_view stamp_text = text.substr(0, sep);
+    Entry entry;
+    const auto [ptr, ec] = std::from_chars(stamp_text.data(), stamp_text.data() + stamp_text.size(), entry.stamp_us);
+    if (ec != std::errc() || ptr != stamp_text.data() + stamp_text.size() || entry.stamp_us <= 0)
+        throw InputError(fmt::format("{}: time stamp '{}' is not a positive integer (microseconds)", where,
+                                     stamp_text));
+    if (sep != std::string_view::npos) {
+        const std::string_view flag = trim(text.substr(sep + 1));
+        if (flag != "0" && flag != "1")
+            throw InputError(fmt::format("{}: valid flag '{}' is not 0 or 1", where, flag));
+        entry.valid = flag == "1";
+    }
+    if (last_stamp_us_ && entry.stamp_us <= *last_stamp_us_)
+        throw InputError(fmt::format("{}: time stamp {} does not increase (previous {})", where, entry.stamp_us,
+                                     *last_stamp_us_));
+    last_stamp_us_ = entry.stamp_us;
+    return entry;
+}
+
+SourceFrame OxfordSource::convert(OxfordPolarScan&& scan, SourceFrame frame) {
+    const PolarGeometry& polar = converter_->polar();
+    cv::Mat grid(polar.spokes, polar.samples, CV_8UC1, cv::Scalar(0));
+    std::vector<double> times(polar.spokes, std::numeric_limits<double>::quiet_NaN());
+    std::uint64_t duplicates = 0;
+    for (std::size_t r = 0; r < scan.spoke_azimuth_rad.size(); ++r) {
+        const int j = polar.spoke_of(scan.spoke_azimuth_rad[r]);
+        if (!std::isnan(times[j])) {
+            ++duplicates;
+            continue;
+        }
+        times[j] = scan.spoke_time_s[r];
+        scan.power.row(static_cast<int>(r)).copyTo(grid.row(j));
+    }
+    const auto missing = static_cast<std::uint64_t>(std::count_if(times.begin(), times.end(),
+                                                                  [](double t) { return std::isnan(t); }));
+    converter_->convert(grid, frame.image);
+    frame.azimuth_times = converter_->azimuth_times(times);
+    std::lock_guard lock(counters_mutex_);
+    if (duplicates) counters_.other["duplicate spokes"] += duplicates;
+    if (missing) counters_.other["missing spokes"] += missing;
+    counters_.frames_read += 1;
+    return frame;
+}
+
+std::optional<SourceFrame> OxfordSource::next() {
+    if (stop_.load()) return std::nullopt;
+    std::optional<Entry> entry;
+    std::optional<OxfordPolarScan> scan;
+    if (first_entry_) {
+        entry = first_entry_;
+        scan = std::move(first_scan_);
+        first_entry_.reset();
+        first_scan_.reset();
+    } else {
+        entry = read_entry();
+        if (!entry) return std::nullopt;
+    }
+    SourceFrame frame;
+    frame.seq = next_seq_++;
+    frame.source_index = frame.seq;  // position of the scan in radar.timestamps
+    frame.stamp_s = static_cast<double>(entry->stamp_us) / 1e6;
+    const fs::path png = dir_ / "radar" / fmt::format("{}.png", entry->stamp_us);
+    frame.origin = png.string();
+    frame.meta = meta_;
+    auto skip = [&](const std::string& reason, const std::string& detail) {
+        frame.error = detail;
+        std::lock_guard lock(counters_mutex_);
+        counters_.skipped[reason] += 1;
+        return frame;
+    };
+    if (!entry->valid) return skip("marked invalid in radar.timestamps", "marked invalid in radar.timestamps");
+    if (!scan) {
+        std::error_code ec;
+        if (!fs::is_regular_file(png, ec)) return skip("file not found", "file not found");
+        try {
+            scan = read_oxford_polar(png, options_.polar);
+        } catch (const InputError& e) {
+            // The message already names the file; keep only what follows it.
+            std::string what = e.what();
+            const std::string prefix = frame.origin + ": ";
+            if (what.rfind(prefix, 0) == 0) what = what.substr(prefix.size());
+            return skip("malformed scan", what);
+        }
+    }
+    return convert(std::move(*scan), std::move(frame));
+}
+
+SourceCounters OxfordSource::counters() const {
+    std::lock_guard lock(counters_mutex_);
+    return counters_;
+}
+
+std::string OxfordSource::describe() const {
+    const PolarGeometry& p = converter_->polar();
+    return fmt::format("Oxford polar scans {} ({} scans, {} spokes x {} bins at {} m/bin -> {}x{} px at {:.4f} m/px)",
+                       dir_.string(), frame_count_, p.spokes, p.samples, p.range_step_m, meta_.image_size_px,
+                       meta_.image_size_px, meta_.resolution_m_per_px);
+}
+
+}  // namespace lodestar::io

@@ -1,0 +1,103 @@
+#pragma once
+// Polar radar scans in the Oxford Radar RobotCar layout (also Boreas, MulRan "polar_oxford_form"):
+// one 8-bit PNG per revolution, one row per spoke; row bytes 0-7 int64 LE time stamp, 8-9 uint16 LE encoder
+// count, 10 valid flag (255 = measured), then the range bins. Oxford azimuth counts clockwise from forward.
+#include <atomic>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "io/frame_source.hpp"
+#include "stages/scan_conversion.hpp"
+
+namespace lodestar::io {
+
+/// Parameters of the polar scans (dataset-specific; see docs/sequence-format.md and dataset notes).
+struct OxfordPolarOptions {
+    double range_resolution_m = 0.0438;  ///< metres per range bin (Oxford 0.0438, Boreas 0.0596/0.04381)
+    int encoder_size = 5600;             ///< encoder counts per revolution
+    int expected_bins = 0;               ///< range bins per row; 0 = any (a scan with another width is refused)
+};
+
+/// One decoded polar scan. Row i of `power` is spoke i.
+struct OxfordPolarScan {
+    std::vector<double> spoke_time_s;       ///< acquisition time of each spoke (UNIX seconds)
+    std::vector<double> spoke_azimuth_rad;  ///< counter-clockwise from the bow, in [0, 2*pi)
+    std::vector<bool> valid;                ///< valid flag == 255 (measured, not interpolated)
+    std::vector<int> encoder;               ///< raw encoder counts
+    cv::Mat power;                          ///< spokes x bins, CV_8UC1
+    double range_resolution_m = 0.0;
+};
+
+/// Reads one polar PNG. Stamps are microseconds, or nanoseconds when their magnitude says so (> 1e17, MulRan).
+/// Throws InputError naming the file (and row) for an unreadable/truncated PNG, a wrong type or width, an encoder
+/// count outside [0, encoder_size) or spoke times that go backwards.
+OxfordPolarScan read_oxford_polar(const std::filesystem::path& path, const OxfordPolarOptions& options = {});
+/// Same from an already decoded image (`origin` names it in messages).
+OxfordPolarScan decode_oxford_polar(const cv::Mat& raw, const std::string& origin,
+                                    const OxfordPolarOptions& options = {});
+
+/// Parameters of OxfordSource.
+struct OxfordSourceOptions {
+    OxfordPolarOptions polar;
+    int cartesian_size_px = 1024;               ///< N of the N x N head-up image
+    double cartesian_resolution_m_per_px = 0.0;  ///< 0 = auto: the full polar range fits the inscribed circle
+    ContourRcs contour_rcs = ContourRcs::High;
+};
+
+/// True when `dir` holds radar.timestamps and a radar/ folder.
+bool is_oxford_dir(const std::filesystem::path& dir);
+
+/// Frames from an Oxford-style directory (`radar.timestamps` with "<µs> <valid>" lines, `radar/<µs>.png`).
+/// Each scan is decoded in next(), placed on a uniform azimuth grid by its real encoder angles (the grid is
+/// fixed by the first scan: spokes = encoder_size / encoder step), scan-converted to a head-up Cartesian image
+/// and handed over with its per-azimuth times. Frames are stamped with the scan's file time (start of scan);
+/// source_index is the scan's position in radar.timestamps (from 0). Missing or malformed scans are returned
+/// with `error` set.
+/// Not thread-safe except counters() and request_stop().
+class OxfordSource : public FrameSource {
+public:
+    /// Opens the directory and reads the first scan to fix the geometry. Throws InputError.
+    explicit OxfordSource(std::filesystem::path dir, const OxfordSourceOptions& options = {});
+    ~OxfordSource() override;
+
+    std::optional<SourceFrame> next() override;
+    RadarMeta meta() const override { return meta_; }
+    SourceCounters counters() const override;
+    std::string describe() const override;
+    std::optional<std::uint64_t> expected_frames() const override { return frame_count_; }
+    void request_stop() override { stop_.store(true); }
+
+    const PolarGeometry& polar_geometry() const { return converter_->polar(); }
+    std::uint64_t frame_count() const { return frame_count_; }
+
+private:
+    struct Entry {
+        std::int64_t stamp_us = 0;
+        bool valid = true;
+    };
+    std::optional<Entry> read_entry();
+    SourceFrame convert(OxfordPolarScan&& scan, SourceFrame frame);
+
+    std::filesystem::path dir_;
+    OxfordSourceOptions options_;
+    RadarMeta meta_;
+    std::unique_ptr<ScanConverter> converter_;
+    int bins_ = 0;
+    std::ifstream timestamps_;
+    std::uint64_t line_number_ = 0;
+    std::uint64_t frame_count_ = 0;
+    std::uint64_t next_seq_ = 0;
+    std::optional<std::int64_t> last_stamp_us_;
+    std::optional<Entry> first_entry_;
+    std::optional<OxfordPolarScan> first_scan_;
+    mutable std::mutex counters_mutex_;
+    SourceCounters counters_;
+    std::atomic<bool> stop_{false};
+};
+
+}  // namespace lodestar::io

@@ -1,0 +1,96 @@
+#pragma once
+// Spokes -> radar frames. Two modes:
+//  - Revolution: one frame per full revolution, the revolution boundary (seam) being the angle at which assembly
+//    (re)started; missing spokes are zero with NaN azimuth times.
+//  - Period: one frame every `publish_period_s` of spoke time holding the newest spoke of every angle; sectors
+//    not refreshed since the previous frame keep their old spoke and old time (so overlap elimination sees them).
+// The polar buffer is scan-converted to a head-up Cartesian image with lodestar::ScanConverter.
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "io/frame_source.hpp"
+#include "io/spoke.hpp"
+#include "stages/scan_conversion.hpp"
+
+namespace lodestar::io {
+
+enum class AssemblyMode { Revolution, Period };
+
+struct AssemblerOptions {
+    AssemblyMode mode = AssemblyMode::Revolution;
+    int image_size_px = 1024;          ///< N of the N x N Cartesian image
+    double resolution_m_per_px = 0.0;  ///< 0 = auto: range of the last sample / (image_size_px / 2)
+    double publish_period_s = 1.0;     ///< Period mode: spoke time between frames
+    double min_coverage = 0.5;         ///< fraction of the spokes a frame needs to be published at all
+    int timeout_spokes = 0;            ///< a revolution still open after this many spokes is dropped; 0 = 2 N
+    double timeout_s = 10.0;  ///< a revolution open longer than this (spoke time), or a silence this long, drops it;
+                              ///< in Period mode spokes older than this are cleared
+    ContourRcs contour_rcs = ContourRcs::High;
+    int direction = -1;               ///< angle index direction of the stream (-1 clockwise, marine)
+    double azimuth_offset_rad = 0.0;  ///< azimuth of angle index 0, counter-clockwise from the bow
+    double rotation_period_s = 0.0;   ///< known rotation period for the metadata; 0 = measured from the seam
+    std::string origin = "spokes";    ///< prefix of SourceFrame::origin
+};
+
+/// Not thread-safe; one assembler per stream.
+class RevolutionAssembler {
+public:
+    /// Throws std::invalid_argument on impossible options.
+    explicit RevolutionAssembler(const AssemblerOptions& options = {});
+
+    /// Adds one spoke and appends the frames it completes to `out` (seq dense from 0).
+    void push(const Spoke& spoke, std::vector<SourceFrame>& out);
+    /// End of stream: an open, incomplete revolution is dropped and counted ("revolution_incomplete_at_end").
+    void finish(std::vector<SourceFrame>& out);
+    /// Changes the orientation of the stream (from a stream configuration); restarts assembly when it changes.
+    void set_orientation(int direction, double azimuth_offset_rad);
+    /// Sets the known rotation period reported in the metadata (0: measured).
+    void set_rotation_period(double period_s) { options_.rotation_period_s = period_s; }
+    void set_contour_rcs(ContourRcs rcs) { options_.contour_rcs = rcs; }
+    /// Drops the open revolution (e.g. after a reconnect), counted with `reason`.
+    void restart(const std::string& reason);
+
+    /// Published frames, dropped revolutions (reason -> count) and spoke-level events in `other`:
+    /// duplicate_spoke, out_of_order_spoke, late_spoke, repeated_angle, missing_spokes, geometry_change,
+    /// bad_spoke, spokes_received.
+    const SourceCounters& counters() const { return counters_; }
+    std::uint64_t revolutions_completed() const { return completed_; }
+    /// Rotation period measured from successive seam crossings (0 until two).
+    double measured_rotation_period_s() const { return measured_period_s_; }
+    /// Metadata of the current geometry's frames (empty geometry: default meta).
+    RadarMeta meta() const;
+    const AssemblerOptions& options() const { return options_; }
+
+private:
+    void reset_buffer();
+    void start_revolution(const Spoke& spoke);
+    void fill(const Spoke& spoke);
+    bool publish(std::vector<SourceFrame>& out, double stamp_s);
+    void ensure_converter();
+
+    AssemblerOptions options_;
+    SourceCounters counters_;
+    std::optional<SpokeGeometry> geometry_;
+    std::shared_ptr<const ScanConverter> converter_;
+    cv::Mat polar_;
+    std::vector<double> times_;
+    std::vector<std::uint8_t> filled_;
+    int filled_count_ = 0;
+    bool open_ = false;
+    int seam_ = 0;
+    int prev_rel_ = 0;
+    std::uint64_t spokes_in_revolution_ = 0;
+    double revolution_start_s_ = 0.0;
+    double last_time_s_ = 0.0;
+    double last_seam_crossing_s_ = std::numeric_limits<double>::quiet_NaN();
+    double measured_period_s_ = 0.0;
+    double next_publish_s_ = std::numeric_limits<double>::quiet_NaN();
+    std::uint64_t next_seq_ = 0;
+    std::uint64_t revolution_index_ = 0;
+    std::uint64_t completed_ = 0;
+};
+
+}  // namespace lodestar::io

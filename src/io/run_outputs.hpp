@@ -1,0 +1,70 @@
+#pragma once
+// Everything `lodestar run` writes into its output directory:
+//   trajectory.tum, trajectory.kitti  one pose per input frame, T_world_body, first frame at the origin
+//   trajectory.times.txt              the frame times of the KITTI poses, one per line
+//   map.pcd                           registered feature points in the world frame, voxel-downsampled (PCL)
+//   trajectory.png                    plot of the estimate (and the ground truth where known)
+//   summary.json                      counts, timing, memory, evaluation, effective configuration
+//   config.yaml                       the effective configuration, to repeat the run
+// Every file is written to a temporary name and renamed, so a reader never sees a torn file.
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "io/plot.hpp"
+#include "model/pose.hpp"
+
+namespace lodestar::io {
+
+/// Accumulates world points in voxels (one running centroid per voxel), so the map's memory is bounded by the
+/// area covered, not by the voyage length.
+class VoxelMap {
+public:
+    explicit VoxelMap(double voxel_m) : voxel_m_(voxel_m) {}
+    void add(const Eigen::Vector2d& p_world, float intensity);
+    std::size_t size() const { return voxels_.size(); }
+    double voxel_m() const { return voxel_m_; }
+    /// Centroids in a deterministic order (sorted by voxel key).
+    std::vector<Eigen::Vector3f> centroids() const;  ///< x, y, mean intensity
+
+private:
+    struct Cell {
+        double sx = 0, sy = 0, si = 0;
+        std::uint32_t n = 0;
+    };
+    double voxel_m_;
+    std::unordered_map<std::uint64_t, Cell> voxels_;
+};
+
+class RunOutputs {
+public:
+    /// Creates `dir` if needed and checks it is writable; throws InputError naming the directory otherwise,
+    /// before any work starts.
+    RunOutputs(std::filesystem::path dir, double map_voxel_m);
+    RunOutputs(const RunOutputs&) = delete;
+    RunOutputs& operator=(const RunOutputs&) = delete;
+
+    void add_pose(const StampedPose& pose);
+    void add_map_points(const std::vector<Eigen::Vector2d>& points_world);
+    const Trajectory& trajectory() const { return trajectory_; }
+
+    /// Writes map.pcd, trajectory.png, summary.json, config.yaml and commits the trajectory files.
+    /// Throws std::runtime_error naming the file on a write failure (e.g. disk full).
+    /// `plot` carries the title and, with ground truth, the alignment and per-pose errors; the map is added here.
+    void finish(const Trajectory* ground_truth, PlotOptions plot, const nlohmann::json& summary,
+                const std::string& config_yaml);
+
+    const std::filesystem::path& dir() const { return dir_; }
+    std::filesystem::path path(const std::string& name) const { return dir_ / name; }
+
+private:
+    std::filesystem::path dir_;
+    VoxelMap map_;
+    Trajectory trajectory_;
+};
+
+}  // namespace lodestar::io

@@ -1,0 +1,95 @@
+#pragma once
+// TCP server of the lodestar spoke protocol (used by `lodestar replay`), and Cartesian -> polar sampling so that
+// a sequence of Cartesian radar images can be replayed as spokes.
+#include <atomic>
+#include <cstdint>
+#include <mutex>
+#include <string>
+#include <vector>
+
+#include "io/spoke.hpp"
+#include "io/spoke_protocol.hpp"
+#include "model/frame.hpp"
+
+namespace lodestar::io {
+
+enum class SpokeRate {
+    Realtime,  ///< spokes leave when their time has come (spoke time differences replayed 1:1)
+    Max,       ///< as fast as the client reads
+    Factor,    ///< spoke time differences divided by `rate_factor`
+};
+
+struct SpokeServerOptions {
+    std::string bind_address = "127.0.0.1";  ///< loopback unless told otherwise
+    std::uint16_t port = 0;                  ///< 0: an ephemeral port (see SpokeServer::port())
+    SpokeRate rate = SpokeRate::Realtime;
+    double rate_factor = 1.0;
+    double keep_alive_interval_s = 1.0;  ///< keep-alives while waiting between spokes
+    double client_wait_s = 10.0;         ///< send(): how long to wait for a client when none is connected
+    int spokes_per_message = 64;         ///< spokes per SPOKES message
+};
+
+/// Serves one client at a time. Not thread-safe except request_stop().
+class SpokeServer {
+public:
+    /// Binds and listens. Throws InputError when the address cannot be bound.
+    explicit SpokeServer(const SpokeServerOptions& options = {});
+    ~SpokeServer();
+    SpokeServer(const SpokeServer&) = delete;
+    SpokeServer& operator=(const SpokeServer&) = delete;
+
+    std::uint16_t port() const { return port_; }
+    /// Waits up to `timeout_s` for a client; true when one is connected (the configuration, if set, is sent).
+    bool wait_for_client(double timeout_s);
+    bool has_client() const { return client_ >= 0; }
+    /// Sets the stream configuration; sent now and to every client that connects later.
+    void set_config(const SpokeStreamConfig& config);
+    /// Sends spokes, paced by the rate; sequence numbers continue across calls. When the client is gone, waits
+    /// up to `client_wait_s` for the next one; spokes that find no client are discarded and counted.
+    /// Returns the number of spokes delivered to a client.
+    std::size_t send(const std::vector<Spoke>& spokes);
+    /// Sends a keep-alive now (if a client is connected).
+    void send_keep_alive();
+    /// Sends the end-of-stream message and closes the client connection.
+    void send_end();
+    /// Makes waits return soon (thread-safe).
+    void request_stop() { stop_ = true; }
+
+    std::uint64_t spokes_sent() const { return spokes_sent_; }
+    std::uint64_t spokes_discarded() const { return spokes_discarded_; }
+    std::uint64_t clients_served() const { return clients_; }
+
+private:
+    bool write_all(const std::vector<std::uint8_t>& bytes);
+    void drop_client();
+    void pace_until(double spoke_time_s);
+
+    SpokeServerOptions options_;
+    int listen_fd_ = -1;
+    int client_ = -1;
+    std::uint16_t port_ = 0;
+    bool have_config_ = false;
+    SpokeStreamConfig config_;
+    std::uint64_t next_seq_ = 0;
+    std::uint64_t spokes_sent_ = 0;
+    std::uint64_t spokes_discarded_ = 0;
+    std::uint64_t clients_ = 0;
+    bool paced_ = false;
+    double pace_wall0_ = 0.0;
+    double pace_time0_ = 0.0;
+    double last_write_wall_ = 0.0;
+    std::atomic<bool> stop_{false};
+};
+
+/// Samples a Cartesian head-up radar image into `spokes` x `samples` polar spokes by bilinear interpolation.
+/// Spoke a points at azimuth -2*pi*a/spokes (clockwise from the bow, as marine radars); sample b lies at
+/// range b * R / (samples - 1), R = the inscribed range of the image. Per-spoke times come from the frame's
+/// azimuth times where known, else from a uniform sweep of one rotation period (meta.rotation_period_s, or
+/// all at the stamp when unknown) ending at the stamp. Throws std::invalid_argument on an empty image or bad sizes.
+std::vector<Spoke> image_to_spokes(const RadarFrame& frame, int spokes, int samples);
+
+/// The stream configuration matching image_to_spokes() of frames with this metadata.
+SpokeStreamConfig stream_config_for_image(const RadarMeta& meta, int spokes, int samples,
+                                          const std::string& name = "cartesian replay");
+
+}  // namespace lodestar::io

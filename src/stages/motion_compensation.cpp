@@ -1,0 +1,71 @@
+#include "stages/motion_compensation.hpp"
+
+#include <Eigen/Core>
+#include <Eigen/LU>
+#include <cmath>
+#include <numbers>
+
+namespace lodestar {
+namespace {
+
+/// V(theta) of the SE(2) exponential: t = V (v dt), with theta = w dt.
+Eigen::Matrix2d exp_translation_jacobian(double theta) {
+    double a, b;  // sin(theta) / theta and (1 - cos(theta)) / theta
+    if (std::abs(theta) < 1e-6) {
+        a = 1.0 - theta * theta / 6.0;
+        b = theta / 2.0;
+    } else {
+        a = std::sin(theta) / theta;
+        b = (1.0 - std::cos(theta)) / theta;
+    }
+    Eigen::Matrix2d V;
+    V << a, -b, b, a;
+    return V;
+}
+
+}  // namespace
+
+Pose2 integrate(const BodyVelocity& v, double dt) {
+    const double theta = v.yaw_rate * dt;
+    const Eigen::Vector2d t = exp_translation_jacobian(theta) * Eigen::Vector2d(v.vx * dt, v.vy * dt);
+    return {t.x(), t.y(), wrap_angle(theta)};
+}
+
+BodyVelocity velocity_between(const Pose2& T_prev_curr, double dt) {
+    const double theta = T_prev_curr.yaw;
+    const Eigen::Vector2d u = exp_translation_jacobian(theta).inverse() * T_prev_curr.translation();
+    return {u.x() / dt, u.y() / dt, theta / dt};
+}
+
+std::optional<double> acquisition_time(double azimuth_rad, const AzimuthTimes& times, const RadarMeta& meta,
+                                       double stamp_s) {
+    if (!times.empty()) {
+        const double t = times.at(azimuth_rad);
+        if (std::isfinite(t)) return t;
+    }
+    if (meta.rotation_period_s > 0.0) {
+        const double two_pi = 2.0 * std::numbers::pi;
+        double a = std::fmod(azimuth_rad, two_pi);
+        if (a < 0.0) a += two_pi;
+        return stamp_s - meta.rotation_period_s * a / two_pi;
+    }
+    return std::nullopt;
+}
+
+PointCloud compensate_motion(const PointCloud& points, const AzimuthTimes& times, const RadarMeta& meta,
+                             double stamp_s, const BodyVelocity& velocity) {
+    PointCloud out = points;
+    for (RadarPoint& p : out) {
+        const std::optional<double> t = acquisition_time(p.azimuth_rad, times, meta, stamp_s);
+        if (!t) continue;
+        // T_stamp_t: the body at the point's time, seen from the body at the stamp.
+        p.position_m = integrate(velocity, *t - stamp_s) * p.position_m;
+        double azimuth = std::atan2(p.position_m.y(), p.position_m.x());
+        if (azimuth < 0.0) azimuth += 2.0 * std::numbers::pi;
+        p.azimuth_rad = static_cast<float>(azimuth);
+        p.range_m = static_cast<float>(p.position_m.norm());
+    }
+    return out;
+}
+
+}  // namespace lodestar

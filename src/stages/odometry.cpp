@@ -1,0 +1,210 @@
+#include "stages/odometry.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+
+#include "stages/surface_points.hpp"
+
+namespace lodestar {
+
+const char* to_string(OdometryOutput::Status status) {
+    switch (status) {
+        case OdometryOutput::Status::Ok: return "ok";
+        case OdometryOutput::Status::FirstFrame: return "first";
+        case OdometryOutput::Status::Degenerate: return "degenerate";
+        case OdometryOutput::Status::Failed: return "failed";
+    }
+    return "?";
+}
+
+Odometry::Odometry(const Config& resolved)
+    : config_(resolved), submap_(resolved.registration.submap_keyframes, resolved.surface.radius_m) {}
+
+Odometry::Prior Odometry::predict(double stamp_s, const std::optional<double>& theta_L_rad) const {
+    Prior prior;
+    prior.dt_s = std::isfinite(stamp_s - last_stamp_s_) ? std::max(stamp_s - last_stamp_s_, 0.0) : 0.0;
+    // Constant velocity per second, so irregular frame times scale the motion.
+    Pose2 T_prev_curr = config_.registration.constant_velocity_prior ? integrate(velocity_, prior.dt_s) : Pose2{};
+    if (theta_L_rad) {
+        // Eq. 3: the cloud is rotated by theta_L before registration, i.e. the initial yaw is yaw_prev + theta_L.
+        T_prev_curr.yaw = wrap_angle(*theta_L_rad);
+        prior.used_lodestar = true;
+        prior.theta_L_rad = *theta_L_rad;
+    }
+    prior.T_world_body = last_pose_ * T_prev_curr;
+    return prior;
+}
+
+BodyVelocity Odometry::compensation_velocity(const Prior& prior) const {
+    BodyVelocity v = velocity_;
+    // The LodeStar rotation is measured on this very frame; it is a better yaw rate than the previous motion.
+    if (prior.used_lodestar && prior.dt_s > 0.0) v.yaw_rate = prior.theta_L_rad / prior.dt_s;
+    return v;
+}
+
+Odometry::FrameFit Odometry::fit(const OdometryInput& in, const std::optional<BodyVelocity>& velocity,
+                                 const Pose2& guess, double extra_radius_m) const {
+    FrameFit f;
+    f.points = velocity ? compensate_motion(in.points, in.azimuth_times, in.meta, in.stamp_s, *velocity) : in.points;
+    f.surface = compute_surface_points(f.points, config_.surface);
+    if (initialised_) f.registration = register_scan(f.surface, submap_, guess, config_.registration, extra_radius_m);
+    return f;
+}
+
+/// Whether two velocities de-skew a sweep differently enough to matter (0.2 m/s, 0.2 deg/s).
+static bool velocities_differ(const BodyVelocity& a, const BodyVelocity& b) {
+    return std::hypot(a.vx - b.vx, a.vy - b.vy) > 0.2 || std::abs(rad_to_deg(a.yaw_rate - b.yaw_rate)) > 0.2;
+}
+
+void Odometry::refine_compensation(const OdometryInput& in, const Prior& prior, const BodyVelocity& used,
+                                   FrameFit& f) const {
+    // The sweep was de-skewed with the predicted velocity; when the registered motion says otherwise, de-skew
+    // once more with the registered velocity and refine from the solution.
+    if (!f.registration.success) return;
+    const BodyVelocity measured = velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s);
+    if (!velocities_differ(measured, used)) return;
+    FrameFit refined = fit(in, measured, f.registration.T_world_body, 0.0);
+    if (refined.registration.success) f = std::move(refined);
+}
+
+OdometryOutput Odometry::process(const OdometryInput& in) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Prior prior = predict(in.stamp_s, in.theta_L_rad);
+    const bool timing_known = !in.azimuth_times.empty() || in.meta.rotation_period_s > 0.0;
+    const bool compensate = initialised_ && config_.registration.motion_compensation && timing_known;
+    const std::optional<BodyVelocity> velocity =
+        compensate ? std::optional<BodyVelocity>(compensation_velocity(prior)) : std::nullopt;
+    const double extra_radius = velocity_known_ ? 0.0 : config_.registration.uncertain_prior_radius_m;
+    FrameFit f = fit(in, velocity, prior.T_world_body, extra_radius);
+    if (!initialised_) {
+        OdometryOutput out = first_frame(in, f.points, f.surface);
+        out.registration_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        return out;
+    }
+    if (compensate && prior.dt_s > 0.0) refine_compensation(in, prior, *velocity, f);
+
+    OdometryOutput out;
+    out.seq = in.seq;
+    out.stamp_s = in.stamp_s;
+    out.input_points = static_cast<int>(in.points.size());
+    out.surface_points = static_cast<int>(f.surface.size());
+    out.motion_compensated = compensate;
+    out.correspondences = f.registration.correspondences;
+    out.registration_rounds = f.registration.rounds;
+    judge(f.registration, prior, out);
+    out.registration_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+
+    // The yaw change is theta_L + theta_P (paper, after Eq. 6).
+    out.used_lodestar = prior.used_lodestar;
+    out.theta_L_rad = prior.theta_L_rad;
+    out.theta_P_rad = wrap_angle(out.T_world_body.yaw - last_pose_.yaw - prior.theta_L_rad);
+    out.keyframe = out.status != OdometryOutput::Status::Failed && is_keyframe(out.T_world_body);
+    if (out.keyframe) submap_.add(transform(f.surface, out.T_world_body), out.T_world_body);
+    accept(out, prior);
+    if (first_input_ && velocity_known_) compensate_first_keyframe(velocity_);
+    out.map_points_world.reserve(f.points.size());
+    for (const RadarPoint& p : f.points) out.map_points_world.push_back(out.T_world_body * p.position_m);
+    return out;
+}
+
+OdometryOutput Odometry::first_frame(const OdometryInput& in, const PointCloud& points,
+                                     const std::vector<SurfacePoint>& surface) {
+    OdometryOutput out;
+    out.seq = in.seq;
+    out.stamp_s = in.stamp_s;
+    out.status = OdometryOutput::Status::FirstFrame;
+    out.input_points = static_cast<int>(in.points.size());
+    out.surface_points = static_cast<int>(surface.size());
+    out.keyframe = true;
+    submap_.add(surface, Pose2{});
+    if (config_.registration.motion_compensation) first_input_ = in;
+    initialised_ = true;
+    velocity_known_ = false;
+    last_pose_ = Pose2{};
+    last_stamp_s_ = in.stamp_s;
+    out.map_points_world.reserve(points.size());
+    for (const RadarPoint& p : points) out.map_points_world.push_back(p.position_m);
+    return out;
+}
+
+void Odometry::judge(const RegistrationResult& r, const Prior& prior, OdometryOutput& out) const {
+    using Status = OdometryOutput::Status;
+    if (r.success) {
+        out.status = Status::Ok;
+        out.T_world_body = r.T_world_body;
+    } else if (r.degenerate) {
+        out.status = Status::Degenerate;
+        out.T_world_body = constrained_solution(prior.T_world_body, r, config_.registration.min_information_ratio);
+        out.message = r.failure;
+    } else {
+        out.status = Status::Failed;
+        out.T_world_body = prior.T_world_body;
+        out.message = "registration: " + r.failure;
+        return;
+    }
+    if (prior.dt_s <= 0.0) return;
+    const Pose2 motion = last_pose_.inverse() * out.T_world_body;
+    const double speed = motion.distance() / prior.dt_s;
+    const double yaw_rate = std::abs(rad_to_deg(motion.yaw)) / prior.dt_s;
+    if (speed > config_.registration.max_speed_m_s || yaw_rate > config_.registration.max_yaw_rate_deg_s) {
+        out.status = Status::Failed;
+        out.T_world_body = prior.T_world_body;
+        out.message = fmt::format("implausible motion: {:.1f} m/s, {:.1f} deg/s", speed, yaw_rate);
+    }
+}
+
+void Odometry::accept(const OdometryOutput& out, const Prior& prior) {
+    if (out.status == OdometryOutput::Status::Failed) {
+        velocity_known_ = false;  // the next frame gates wide: the prior may be off
+    } else if (prior.dt_s > 0.0) {
+        velocity_ = velocity_between(last_pose_.inverse() * out.T_world_body, prior.dt_s);
+        velocity_known_ = true;
+    }
+    last_pose_ = out.T_world_body;
+    last_stamp_s_ = out.stamp_s;
+}
+
+void Odometry::compensate_first_keyframe(const BodyVelocity& velocity) {
+    const OdometryInput& in = *first_input_;
+    if (submap_.first_pose().distance() == 0.0 && submap_.first_pose().yaw == 0.0) {
+        const PointCloud points = compensate_motion(in.points, in.azimuth_times, in.meta, in.stamp_s, velocity);
+        submap_.replace_oldest(compute_surface_points(points, config_.surface));
+    }
+    first_input_.reset();
+}
+
+bool Odometry::is_keyframe(const Pose2& T_world_body) const {
+    const Pose2 since = submap_.last_pose().inverse() * T_world_body;
+    return submap_.empty() || since.distance() > config_.registration.keyframe_distance_m ||
+           std::abs(since.yaw) > deg_to_rad(config_.registration.keyframe_rotation_deg);
+}
+
+OdometryOutput Odometry::skip(std::uint64_t seq, double stamp_s, std::string reason) {
+    OdometryOutput out;
+    out.seq = seq;
+    out.stamp_s = stamp_s;
+    out.status = OdometryOutput::Status::Failed;
+    out.message = std::move(reason);
+    if (!initialised_) return out;  // nothing to predict from: the next good frame becomes the origin
+    const Prior prior = predict(stamp_s, std::nullopt);
+    out.T_world_body = prior.T_world_body;
+    out.theta_P_rad = wrap_angle(out.T_world_body.yaw - last_pose_.yaw);
+    accept(out, prior);
+    return out;
+}
+
+std::string Odometry::describe() const {
+    const Config& c = config_;
+    return fmt::format(
+        "features {} (k {}), surface points r {:.2f} m (>= {} points, condition <= {:.0g}, intensity weight {}), "
+        "{}, LodeStar rotation prior {}, motion prior {}, motion compensation {}",
+        to_string(c.features.mode), c.features.k, c.surface.radius_m, c.surface.min_points, c.surface.max_condition,
+        c.surface.weight_intensity ? fmt::format("max(I - {}, 0)", c.surface.intensity_offset) : std::string("off"),
+        lodestar::describe(c.registration), c.descriptor.enabled ? "on" : "off",
+        c.registration.constant_velocity_prior ? "constant velocity" : "none",
+        c.registration.motion_compensation ? "on" : "off");
+}
+
+}  // namespace lodestar

@@ -1,0 +1,96 @@
+#pragma once
+// Per-pixel polar geometry of a head-up Cartesian radar image, shared by the feature and overlap stages.
+//
+// Every pixel (col, row) of an N x N image has a body-frame position (see model/frame.hpp), an azimuth
+// phi = atan2(y, x) counter-clockwise from the bow in [0, 2*pi), and a range. The marine-feature selection
+// (paper Sec. "k-nearest Feature Candidates") and the overlap elimination (Eq. 7) only need these for the
+// pixels that carry returns, so the stages either compute them on the fly for each return pixel
+// (`pixel_azimuth_rad`, `pixel_range_m`) or read them from a `PixelPolarTable` built once per image geometry
+// and shared read-only between threads. Both paths use the same single-precision values, so their results
+// are identical; the table only saves an atan2 and a sqrt per return pixel.
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+#include <vector>
+
+#include "model/frame.hpp"
+
+namespace lodestar {
+
+/// Azimuth of pixel (col, row), counter-clockwise from the bow, in [0, 2*pi), rounded to float.
+/// The radar centre itself gets 0.
+inline float pixel_azimuth_rad(const RadarMeta& meta, int col, int row) {
+    const double x = meta.center_y_px - row;
+    const double y = meta.center_x_px - col;
+    double a = std::atan2(y, x);
+    if (a < 0.0) a += 2.0 * std::numbers::pi;
+    float f = static_cast<float>(a);
+    // Rounding to float may reach 2*pi exactly; keep the half-open interval.
+    if (!(f < static_cast<float>(2.0 * std::numbers::pi))) f = 0.0f;
+    return f;
+}
+
+/// Range of pixel (col, row) from the radar, metres, rounded to float.
+inline float pixel_range_m(const RadarMeta& meta, int col, int row) {
+    const double x = meta.center_y_px - row;
+    const double y = meta.center_x_px - col;
+    return static_cast<float>(std::sqrt(x * x + y * y) * meta.resolution_m_per_px);
+}
+
+/// Sector of an azimuth when the circle is cut into `sectors` equal sectors, sector i covering
+/// [2*pi*i/n, 2*pi*(i+1)/n) counter-clockwise from the bow. Any azimuth is wrapped first.
+inline int azimuth_sector(double azimuth_rad, int sectors) {
+    const double two_pi = 2.0 * std::numbers::pi;
+    double a = std::fmod(azimuth_rad, two_pi);
+    if (a < 0.0) a += two_pi;
+    int i = static_cast<int>(a / two_pi * sectors);
+    return i >= sectors ? sectors - 1 : (i < 0 ? 0 : i);
+}
+
+/// Azimuth and range of every pixel of one image geometry, precomputed once (8 bytes per pixel, interleaved so
+/// that one cache line serves both). Immutable after construction: share one instance between threads.
+class PixelPolarTable {
+public:
+    /// Throws std::invalid_argument when the metadata does not describe an image (size or resolution <= 0).
+    explicit PixelPolarTable(const RadarMeta& meta);
+
+    const RadarMeta& meta() const { return meta_; }
+    int size_px() const { return meta_.image_size_px; }
+    /// Same values as pixel_azimuth_rad / pixel_range_m; index = row * size + col.
+    float azimuth_rad(std::size_t index) const { return polar_[2 * index]; }
+    float range_m(std::size_t index) const { return polar_[2 * index + 1]; }
+    /// Interleaved (azimuth, range) pairs, row-major.
+    const float* data() const { return polar_.data(); }
+    std::size_t memory_bytes() const { return polar_.size() * sizeof(float); }
+    /// True when the table was built for this geometry (resolution, centre and size equal).
+    bool matches(const RadarMeta& meta) const;
+
+private:
+    RadarMeta meta_;
+    std::vector<float> polar_;
+};
+
+/// Sector of every pixel for one sector count (2 bytes per pixel), the same values as
+/// azimuth_sector(pixel_azimuth_rad(...), sectors). Immutable after construction: share between threads.
+class PixelSectorMap {
+public:
+    /// Throws std::invalid_argument for an invalid geometry or a sector count outside 1..65535.
+    PixelSectorMap(const RadarMeta& meta, int sectors);
+
+    const RadarMeta& meta() const { return meta_; }
+    int sectors() const { return sectors_; }
+    int size_px() const { return meta_.image_size_px; }
+    const std::uint16_t* data() const { return sector_.data(); }
+    std::size_t memory_bytes() const { return sector_.size() * sizeof(std::uint16_t); }
+
+private:
+    RadarMeta meta_;
+    int sectors_;
+    std::vector<std::uint16_t> sector_;
+};
+
+/// Throws std::invalid_argument unless `image` is a CV_8UC1 image of the size in `meta`; `what` names the
+/// caller in the message.
+void check_radar_image(const cv::Mat& image, const RadarMeta& meta, const char* what);
+
+}  // namespace lodestar

@@ -1,0 +1,303 @@
+// Odometry on synthetic sequences generated from a known trajectory through a synthetic marine world.
+#include <doctest/doctest.h>
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <ctime>
+#include <functional>
+#include <numbers>
+#include <random>
+
+#include "model/config.hpp"
+#include "stages/motion_compensation.hpp"
+#include "stages/odometry.hpp"
+#include "stages_synthetic_world.hpp"
+
+using namespace lodestar;
+
+namespace {
+
+constexpr double kPixel = 2.7;
+constexpr double kPeriod = 2.5;  // s per revolution
+
+/// A continuous trajectory: body velocity (surge m/s, yaw rate rad/s) as a function of time, integrated finely.
+class TrueTrajectory {
+public:
+    TrueTrajectory(std::function<BodyVelocity(double)> velocity, double duration_s, Pose2 start = {}) {
+        const int steps = static_cast<int>(duration_s / kStep) + 2;
+        Pose2 T = start;
+        for (int i = 0; i < steps; ++i) {
+            poses_.push_back(T);
+            T = T * integrate(velocity(i * kStep), kStep);
+        }
+    }
+    Pose2 at(double t) const {
+        const double u = std::clamp(t / kStep, 0.0, static_cast<double>(poses_.size() - 2));
+        const auto i = static_cast<std::size_t>(u);
+        const double f = u - static_cast<double>(i);
+        const Pose2& a = poses_[i];
+        const Pose2& b = poses_[i + 1];
+        return {a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), wrap_angle(a.yaw + f * wrap_angle(b.yaw - a.yaw))};
+    }
+
+private:
+    static constexpr double kStep = 0.005;
+    std::vector<Pose2> poses_;
+};
+
+/// A radar sweep ending at `stamp`: each return is seen from the pose at its own acquisition time when
+/// `sweep` is set (clockwise from the bow over one period), otherwise all from the pose at the stamp.
+PointCloud sweep_scan(const test::SyntheticWorld& world, const TrueTrajectory& trajectory, double stamp, bool sweep,
+                      std::mt19937& rng) {
+    const Pose2 T_world_stamp = trajectory.at(stamp);
+    PointCloud cloud = test::scan_world(world, T_world_stamp, rng);
+    if (!sweep) return cloud;
+    RadarMeta meta;
+    meta.rotation_period_s = kPeriod;
+    const Pose2 T_stamp_world = T_world_stamp.inverse();
+    PointCloud distorted;
+    for (RadarPoint p : cloud) {
+        // The world point behind this return, re-observed from where the ship was when the beam passed it.
+        const Eigen::Vector2d p_world = T_world_stamp * p.position_m;
+        Eigen::Vector2d p_body = p.position_m;
+        for (int iteration = 0; iteration < 3; ++iteration) {
+            double azimuth = std::atan2(p_body.y(), p_body.x());
+            if (azimuth < 0) azimuth += 2.0 * std::numbers::pi;
+            const double t = *acquisition_time(azimuth, {}, meta, stamp);
+            p_body = trajectory.at(t).inverse() * p_world;
+        }
+        (void)T_stamp_world;
+        double azimuth = std::atan2(p_body.y(), p_body.x());
+        if (azimuth < 0) azimuth += 2.0 * std::numbers::pi;
+        p.position_m = p_body;
+        p.azimuth_rad = static_cast<float>(azimuth);
+        p.range_m = static_cast<float>(p_body.norm());
+        distorted.push_back(p);
+    }
+    return distorted;
+}
+
+Config odometry_config(bool motion_compensation = false) {
+    RadarMeta meta;
+    meta.resolution_m_per_px = kPixel;
+    meta.image_size_px = 1024;
+    meta.center_x_px = meta.center_y_px = 511.5;
+    Config c = preset_config("simulator");
+    c.registration.motion_compensation = motion_compensation;
+    return resolve(c, meta);
+}
+
+struct RunOptions {
+    bool sweep = false;             ///< motion-distorted scans
+    bool compensate = false;        ///< odometry motion compensation
+    bool lodestar = false;          ///< theta_L given (true yaw change + noise)
+    double theta_noise_deg = 0.05;
+    std::vector<double> stamps;     ///< frame stamps
+    std::vector<std::size_t> skipped;  ///< frames that "fail upstream"
+    bool verbose = false;
+};
+
+struct RunResult {
+    std::vector<OdometryOutput> outputs;
+    double max_translation_error_m = 0.0;
+    double max_rotation_error_deg = 0.0;
+    double final_translation_error_m = 0.0;
+    int failed = 0;
+    int degenerate = 0;
+    double mean_registration_ms = 0.0;  ///< CPU time of Odometry::process per frame
+    long input_points = 0;
+};
+
+RunResult run(const test::SyntheticWorld& world, const TrueTrajectory& trajectory, const RunOptions& options,
+              unsigned seed = 1) {
+    std::mt19937 rng(seed);
+    std::normal_distribution<double> theta_noise(0.0, deg_to_rad(options.theta_noise_deg));
+    Odometry odometry(odometry_config(options.compensate));
+    RunResult result;
+    const Pose2 T_world0 = trajectory.at(options.stamps.front());
+    double registration_ms = 0.0;
+    for (std::size_t i = 0; i < options.stamps.size(); ++i) {
+        const double stamp = options.stamps[i];
+        OdometryOutput out;
+        if (std::find(options.skipped.begin(), options.skipped.end(), i) != options.skipped.end()) {
+            out = odometry.skip(i, stamp, "decode failed");
+        } else {
+            OdometryInput in;
+            in.seq = i;
+            in.stamp_s = stamp;
+            in.points = sweep_scan(world, trajectory, stamp, options.sweep, rng);
+            in.meta.rotation_period_s = kPeriod;
+            if (options.lodestar && i > 0) {
+                const double truth = wrap_angle(trajectory.at(stamp).yaw - trajectory.at(options.stamps[i - 1]).yaw);
+                in.theta_L_rad = truth + theta_noise(rng);
+            }
+            const std::clock_t c0 = std::clock();
+            out = odometry.process(in);
+            registration_ms += 1000.0 * static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC;
+            result.input_points += out.input_points;
+        }
+        const Pose2 truth = T_world0.inverse() * trajectory.at(stamp);
+        const double dt = std::hypot(out.T_world_body.x - truth.x, out.T_world_body.y - truth.y);
+        const double dr = std::abs(rad_to_deg(wrap_angle(out.T_world_body.yaw - truth.yaw)));
+        if (options.verbose) MESSAGE(i << " " << to_string(out.status) << " err " << dt << " m " << dr << " deg " << out.message);
+        if (out.status != OdometryOutput::Status::Failed || options.skipped.empty()) {
+            // Skipped frames are the motion model's guess; judge the registered ones.
+            result.max_translation_error_m = std::max(result.max_translation_error_m, dt);
+            result.max_rotation_error_deg = std::max(result.max_rotation_error_deg, dr);
+        }
+        result.final_translation_error_m = dt;
+        result.failed += out.status == OdometryOutput::Status::Failed ? 1 : 0;
+        result.degenerate += out.status == OdometryOutput::Status::Degenerate ? 1 : 0;
+        result.outputs.push_back(std::move(out));
+    }
+    result.mean_registration_ms = registration_ms / static_cast<double>(options.stamps.size());
+    result.input_points /= static_cast<long>(options.stamps.size());
+    return result;
+}
+
+std::vector<double> regular_stamps(int frames, double period = kPeriod, double start = 0.0) {
+    std::vector<double> s;
+    for (int i = 0; i < frames; ++i) s.push_back(start + i * period);
+    return s;
+}
+
+std::string summary(const RunResult& r) {
+    return fmt::format(
+        "max err {:.2f} m {:.3f} deg, final {:.2f} m, failed {}, degenerate {}, {:.1f} ms CPU/frame ({} points)",
+        r.max_translation_error_m, r.max_rotation_error_deg, r.final_translation_error_m, r.failed, r.degenerate,
+        r.mean_registration_ms, r.input_points);
+}
+
+/// 6 m/s with a gentle S-curve.
+BodyVelocity cruise(double t) { return {6.0, 0.0, deg_to_rad(2.0) * std::sin(t / 15.0)}; }
+
+/// 7 m/s straight, then a steep 8 deg/s turn from t = 20 s to 35 s, then straight.
+BodyVelocity steep_turn(double t) { return {7.0, 0.0, (t >= 20.0 && t < 35.0) ? deg_to_rad(8.0) : 0.0}; }
+
+}  // namespace
+
+TEST_CASE("odometry recovers a known trajectory") {
+    const auto world = test::marine_world();
+    const TrueTrajectory trajectory(cruise, 120.0, {-150.0, 0.0, 0.0});
+    RunOptions options;
+    options.stamps = regular_stamps(40);
+    const RunResult r = run(world, trajectory, options);
+    MESSAGE("cruise, 40 frames: " << summary(r));
+    CHECK(r.outputs.front().status == OdometryOutput::Status::FirstFrame);
+    CHECK(r.outputs.front().keyframe);
+    CHECK(r.outputs.front().T_world_body.distance() == 0.0);
+    CHECK(r.failed == 0);
+    CHECK(r.max_translation_error_m < 3.0);
+    CHECK(r.max_rotation_error_deg < 0.3);
+    int keyframes = 0;
+    for (const auto& out : r.outputs) keyframes += out.keyframe ? 1 : 0;
+    CHECK(keyframes > 10);  // 15 m per frame > keyframe distance 10.8 m
+    CHECK(r.outputs.back().map_points_world.size() == static_cast<std::size_t>(r.outputs.back().input_points));
+}
+
+TEST_CASE("irregular frame times and skipped frames") {
+    const auto world = test::marine_world();
+    const TrueTrajectory trajectory(cruise, 120.0, {-150.0, 0.0, 0.0});
+    std::mt19937 rng(3);
+    std::uniform_real_distribution<double> jitter(-0.6, 0.6);
+    RunOptions options;
+    for (int i = 0; i < 30; ++i) options.stamps.push_back(i * kPeriod + (i > 0 ? jitter(rng) : 0.0));
+    options.skipped = {10, 20, 21};
+    const RunResult r = run(world, trajectory, options);
+    MESSAGE("irregular stamps, 3 skipped: " << summary(r));
+    CHECK(r.failed == 3);
+    for (std::size_t i : options.skipped) {
+        CHECK(r.outputs[i].status == OdometryOutput::Status::Failed);
+        CHECK(!r.outputs[i].keyframe);
+        CHECK(r.outputs[i].message == "decode failed");
+    }
+    CHECK(r.outputs[22].status == OdometryOutput::Status::Ok);  // recovers after two missing frames
+    CHECK(r.max_translation_error_m < 4.0);
+    CHECK(r.max_rotation_error_deg < 0.5);
+}
+
+TEST_CASE("a steep turn is tracked at least as well with the LodeStar rotation") {
+    const auto world = test::marine_world();
+    const TrueTrajectory trajectory(steep_turn, 120.0, {-300.0, -100.0, 0.0});
+    RunOptions options;
+    options.stamps = regular_stamps(24);
+    const RunResult without = run(world, trajectory, options);
+    options.lodestar = true;
+    const RunResult with = run(world, trajectory, options);
+    MESSAGE("steep turn without theta_L: " << summary(without));
+    MESSAGE("steep turn with theta_L:    " << summary(with));
+    CHECK(with.failed == 0);
+    CHECK(with.max_translation_error_m <= without.max_translation_error_m + 0.5);
+    CHECK(with.max_rotation_error_deg <= without.max_rotation_error_deg + 0.05);
+    CHECK(with.max_rotation_error_deg < 0.5);
+    for (std::size_t i = 1; i < with.outputs.size(); ++i) {
+        CHECK(with.outputs[i].used_lodestar);
+        // The yaw change splits into the LodeStar and the registration parts.
+        const double change = wrap_angle(with.outputs[i].T_world_body.yaw - with.outputs[i - 1].T_world_body.yaw);
+        CHECK(std::abs(wrap_angle(with.outputs[i].theta_L_rad + with.outputs[i].theta_P_rad - change)) < 1e-9);
+        CHECK(std::abs(with.outputs[i].theta_P_rad) < deg_to_rad(0.5));
+    }
+}
+
+TEST_CASE("motion compensation of a slow sweep") {
+    const auto world = test::marine_world();
+    // 8 m/s: over one 2.5 s sweep the ship moves 20 m; turning at up to 2 and up to 6 deg/s.
+    for (double max_rate_deg : {2.0, 6.0}) {
+        const TrueTrajectory trajectory(
+            [max_rate_deg](double t) { return BodyVelocity{8.0, 0.0, deg_to_rad(max_rate_deg) * std::sin(t / 12.0)}; },
+            120.0, {-200.0, 0.0, 0.0});
+        RunOptions options;
+        options.stamps = regular_stamps(30);
+        options.sweep = true;
+        options.lodestar = true;
+        const RunResult raw = run(world, trajectory, options);
+        options.compensate = true;
+        const RunResult compensated = run(world, trajectory, options);
+        MESSAGE("sweep, up to " << max_rate_deg << " deg/s, uncompensated: " << summary(raw));
+        MESSAGE("sweep, up to " << max_rate_deg << " deg/s, compensated:   " << summary(compensated));
+        CHECK(compensated.outputs.back().motion_compensated);
+        CHECK(!raw.outputs.back().motion_compensated);
+        CHECK(compensated.failed == 0);
+        CHECK(compensated.max_translation_error_m < raw.max_translation_error_m);
+        // The first keyframe is taken before any velocity is known; its residual skew stays in the offset.
+        CHECK(compensated.max_translation_error_m < 8.0);
+        CHECK(compensated.max_rotation_error_deg < 1.0);
+    }
+}
+
+TEST_CASE("a straight featureless coast is flagged degenerate, not trusted") {
+    const auto world = test::straight_coast_world();
+    const TrueTrajectory trajectory([](double) { return BodyVelocity{5.0, 0.0, 0.0}; }, 60.0, {0.0, 0.0, 0.0});
+    RunOptions options;
+    options.stamps = regular_stamps(12);
+    const RunResult r = run(world, trajectory, options);
+    MESSAGE("straight coast: " << summary(r));
+    CHECK(r.degenerate + r.failed == 11);
+    CHECK(r.degenerate > 0);
+    // Heading and the distance to the coast stay observed.
+    CHECK(r.max_rotation_error_deg < 0.3);
+    for (const auto& out : r.outputs) CHECK(std::abs(out.T_world_body.y) < 1.0);
+}
+
+TEST_CASE("bounded submap and description") {
+    const Config config = odometry_config();
+    Odometry odometry(config);
+    const auto world = test::marine_world();
+    std::mt19937 rng(8);
+    for (int i = 0; i < 12; ++i) {
+        OdometryInput in;
+        in.seq = static_cast<std::uint64_t>(i);
+        in.stamp_s = i * kPeriod;
+        in.points = test::scan_world(world, {i * 15.0, 0.0, 0.0}, rng);
+        odometry.process(in);
+    }
+    CHECK(odometry.keyframe_count() == static_cast<std::size_t>(config.registration.submap_keyframes));
+    CHECK(odometry.velocity().vx == doctest::Approx(6.0).epsilon(0.05));
+    const std::string d = odometry.describe();
+    MESSAGE(d);
+    CHECK(d.find("p2l") != std::string::npos);
+    CHECK(d.find("cauchy") != std::string::npos);
+    CHECK(d.find("Eq. 6") != std::string::npos);
+}
