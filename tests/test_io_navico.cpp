@@ -113,22 +113,22 @@ std::vector<std::vector<std::uint8_t>> ip_fragments(const std::vector<std::uint8
 }
 
 std::vector<std::uint8_t> ethernet(const std::vector<std::uint8_t>& ip, bool vlan = false) {
-    std::vector<std::uint8_t> e(14, 0);
+    // Destination and source MAC (zero), then an optional 802.1Q tag, then the IPv4 ethertype.
+    std::vector<std::uint8_t> e(vlan ? 18 : 14, 0);
     if (vlan) {
         e[12] = 0x81;
-        e[13] = 0x00;
-        e.insert(e.end(), {0x00, 0x05, 0x08, 0x00});
-    } else {
-        e[12] = 0x08;
-        e[13] = 0x00;
+        e[15] = 0x05;
     }
-    e.insert(e.end(), ip.begin(), ip.end());
+    e[e.size() - 2] = 0x08;
+    e.resize(e.size() + ip.size());
+    std::copy(ip.begin(), ip.end(), e.end() - static_cast<std::ptrdiff_t>(ip.size()));
     return e;
 }
 
 std::vector<std::uint8_t> loopback(const std::vector<std::uint8_t>& ip) {
-    std::vector<std::uint8_t> e = {2, 0, 0, 0};  // AF_INET, little-endian writer
-    e.insert(e.end(), ip.begin(), ip.end());
+    std::vector<std::uint8_t> e(4 + ip.size(), 0);
+    e[0] = 2;  // AF_INET, written little-endian
+    std::copy(ip.begin(), ip.end(), e.begin() + 4);
     return e;
 }
 
@@ -275,7 +275,8 @@ TEST_CASE("pcap reading: fragment reassembly out of order, link types, filter, m
         CHECK(n_other == 4);
         const auto problems = all.problems();
         CHECK(problems.count("ip_fragment_beyond_64k") == 1);
-        CHECK(problems.count("not_ipv4") + problems.count("not_ipv4_link_frame") + problems.count("ip_bad_header") >= 1);
+        CHECK(problems.count("not_ipv4") + problems.count("not_ipv4_link_frame") + problems.count("ip_bad_header") >=
+              1);
 
         PcapUdpReader filtered(path, Ipv4Endpoint{group, 6678});
         int k = 0;
@@ -298,7 +299,11 @@ TEST_CASE("pcap reading: fragment reassembly out of order, link types, filter, m
     REQUIRE(empty_source);
     CHECK_THROWS_AS(empty_source->next(), InputError);
     const auto text = scratch.path / "text.pcap";
-    { std::FILE* f = std::fopen(text.c_str(), "w"); std::fputs("not a capture at all, just text\n", f); std::fclose(f); }
+    {
+        std::FILE* f = std::fopen(text.c_str(), "w");
+        std::fputs("not a capture at all, just text\n", f);
+        std::fclose(f);
+    }
     CHECK(!looks_like_pcap(text.string()));
     CHECK_THROWS_AS(open_stream_source(text.string(), StreamOptions{}), InputError);
     CHECK(open_stream_source((scratch.path / "nothing.png").string(), StreamOptions{}) == nullptr);
@@ -334,7 +339,7 @@ TEST_CASE("revolution assembler: complete revolutions, drops, duplicates, out of
         const double t = i * period / n;
         if (i < n && dropped.count(a)) continue;
         asmb.push(make_spoke(a, n, t), out);
-        if (i == 100) asmb.push(make_spoke(a, n, t), out);                     // duplicate
+        if (i == 100) asmb.push(make_spoke(a, n, t), out);                         // duplicate
         if (i == n + 50) asmb.push(make_spoke((a + n - 3) % n, n, t - 0.5), out);  // repeated angle, older
     }
     REQUIRE(out.size() == 3);
@@ -364,7 +369,7 @@ TEST_CASE("revolution assembler: complete revolutions, drops, duplicates, out of
         b.push(make_spoke(i, n, i * 0.01), out);
         if (i == 25) b.push(make_spoke(20, n, 20 * 0.01), out);
     }
-    b.push(make_spoke(0, n, n * 0.01), out);  // completes
+    b.push(make_spoke(0, n, n * 0.01), out);            // completes
     b.push(make_spoke(n - 1, n, (n - 1) * 0.01), out);  // late
     REQUIRE(out.size() == 1);
     CHECK(b.counters().other.at("out_of_order_spoke") == 1);
@@ -420,7 +425,9 @@ TEST_CASE("revolution assembler, period mode: stale sectors carry their old time
 }
 
 namespace {
-std::filesystem::path capture(const char* name) { return test::data_dir() / "navico-captures" / name; }
+std::filesystem::path capture(const char* name) {
+    return test::data_dir() / "navico-captures" / name;
+}
 }  // namespace
 
 TEST_CASE("real HALO capture read as a file") {
@@ -460,8 +467,8 @@ TEST_CASE("real HALO capture read as a file") {
     CHECK(heading_true == 6528);
     CHECK(heading_deg == doctest::Approx(296.0).epsilon(0.005));
     CHECK(range == doctest::Approx(25465.0));
-    MESSAGE("HALO: " << frames << " frames, " << spokes << " spokes over " << (t1 - t0) << " s, heading "
-                     << heading_deg << " deg, range " << range << " m");
+    MESSAGE("HALO: " << frames << " frames, " << spokes << " spokes over " << (t1 - t0) << " s, heading " << heading_deg
+                     << " deg, range " << range << " m");
 
     // Through the source: revolutions assembled.
     StreamOptions o;
@@ -494,8 +501,8 @@ TEST_CASE("real HALO capture read as a file") {
         CHECK(hi - lo == doctest::Approx(period * 2047 / 2048).epsilon(0.02));
         CHECK(r.stamp_s == hi);
     }
-    MESSAGE("HALO: " << revs.size() << " complete revolutions, rotation period " << period << " s, describe: "
-                     << source->describe());
+    MESSAGE("HALO: " << revs.size() << " complete revolutions, rotation period " << period
+                     << " s, describe: " << source->describe());
 }
 
 TEST_CASE("real 4G capture (gunzipped into scratch)") {

@@ -20,7 +20,9 @@ using namespace lodestar::io;
 
 namespace {
 
-bool have_tcpreplay() { return std::system("command -v tcpreplay >/dev/null 2>&1") == 0; }
+bool have_tcpreplay() {
+    return std::system("command -v tcpreplay >/dev/null 2>&1") == 0;
+}
 
 std::uint64_t other(const SourceCounters& c, const std::string& key) {
     auto it = c.other.find(key);
@@ -178,8 +180,8 @@ TEST_CASE("live UDP: a full datagram queue drops and counts; malformed datagrams
     const SourceCounters c = source->counters();
     const std::uint64_t received = other(c, "udp_datagrams");
     const std::uint64_t dropped = other(c, "udp_dropped_queue_full");
-    MESSAGE("live UDP: " << received << " datagrams queued, " << dropped << " dropped with a queue of 8, "
-                         << got.size() << " frames");
+    MESSAGE("live UDP: " << received << " datagrams queued, " << dropped << " dropped with a queue of 8, " << got.size()
+                         << " frames");
     CHECK(received >= 8);
     CHECK(dropped > 0);
     CHECK(received + dropped <= static_cast<std::uint64_t>(frames + frames / 10 + 1));

@@ -57,7 +57,9 @@ std::vector<SpokeMessage> decode_all(SpokeStreamDecoder& d, const std::vector<st
     return out;
 }
 
-void append(std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b) { a.insert(a.end(), b.begin(), b.end()); }
+void append(std::vector<std::uint8_t>& a, const std::vector<std::uint8_t>& b) {
+    a.insert(a.end(), b.begin(), b.end());
+}
 
 }  // namespace
 
@@ -215,7 +217,8 @@ TEST_CASE("spoke protocol: garbage, truncation, oversize, wrong signature and co
     m.push_back(1);
     m.push_back(201);
     const std::uint32_t size = static_cast<std::uint32_t>(body.size() + 4);
-    m.insert(m.end(), {std::uint8_t(size >> 24), std::uint8_t(size >> 16), std::uint8_t(size >> 8), std::uint8_t(size)});
+    m.insert(m.end(),
+             {std::uint8_t(size >> 24), std::uint8_t(size >> 16), std::uint8_t(size >> 8), std::uint8_t(size)});
     append(m, body);
     const std::uint32_t crc = crc32(body.data(), body.size());
     m.insert(m.end(), {std::uint8_t(crc >> 24), std::uint8_t(crc >> 16), std::uint8_t(crc >> 8), std::uint8_t(crc)});

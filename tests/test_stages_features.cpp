@@ -143,7 +143,8 @@ TEST_CASE("contour of a high-RCS island is its boundary, not its interior") {
     cv::Mat img = cv::Mat::zeros(401, 401, CV_8UC1);
     const cv::Point centre(300, 140);
     cv::circle(img, centre, 25, cv::Scalar(230), cv::FILLED);
-    const FeatureConfig cfg = resolved_features(meta, FeatureMode::Contour, 20, 2048);
+    FeatureConfig cfg = resolved_features(meta, FeatureMode::Contour, 20, 2048);
+    cfg.contour_boundary = true;  // the boundary test of the return region (the default is the RCS filter alone)
     const PointCloud cloud = extract_features(img, meta, cfg, nullptr);
     const auto pixels = pixels_of(meta, cloud);
     // Independently: filled pixels with a 4-neighbour outside the disk.
@@ -180,7 +181,8 @@ TEST_CASE("contour of a low-RCS island is its weak outer rim") {
     const cv::Point centre(120, 260);
     cv::circle(img, centre, 30, cv::Scalar(100), cv::FILLED);  // weak coastal band ...
     cv::circle(img, centre, 26, cv::Scalar(250), cv::FILLED);  // ... around a saturated interior
-    const FeatureConfig cfg = resolved_features(meta, FeatureMode::Contour, 20, 2048);
+    FeatureConfig cfg = resolved_features(meta, FeatureMode::Contour, 20, 2048);
+    cfg.contour_boundary = true;  // the boundary test of the return region (the default is the RCS filter alone)
     const PointCloud cloud = extract_features(img, meta, cfg, nullptr);
     REQUIRE(cloud.size() > 100);
     std::set<std::pair<int, int>> outer;

@@ -56,7 +56,6 @@ PointCloud sweep_scan(const test::SyntheticWorld& world, const TrueTrajectory& t
     if (!sweep) return cloud;
     RadarMeta meta;
     meta.rotation_period_s = kPeriod;
-    const Pose2 T_stamp_world = T_world_stamp.inverse();
     PointCloud distorted;
     for (RadarPoint p : cloud) {
         // The world point behind this return, re-observed from where the ship was when the beam passed it.
@@ -68,7 +67,6 @@ PointCloud sweep_scan(const test::SyntheticWorld& world, const TrueTrajectory& t
             const double t = *acquisition_time(azimuth, {}, meta, stamp);
             p_body = trajectory.at(t).inverse() * p_world;
         }
-        (void)T_stamp_world;
         double azimuth = std::atan2(p_body.y(), p_body.x());
         if (azimuth < 0) azimuth += 2.0 * std::numbers::pi;
         p.position_m = p_body;
@@ -300,4 +298,5 @@ TEST_CASE("bounded submap and description") {
     CHECK(d.find("p2l") != std::string::npos);
     CHECK(d.find("cauchy") != std::string::npos);
     CHECK(d.find("Eq. 6") != std::string::npos);
+    CHECK_THROWS_AS(Odometry(preset_config("simulator")), std::invalid_argument);  // not resolved
 }

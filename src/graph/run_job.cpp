@@ -94,6 +94,11 @@ RunReport run_job(const RunRequest& request) {
     io::Progress progress(fmt::format("lodestar run"), source->expected_frames(),
                           request.progress && io::stderr_is_terminal());
     std::ofstream skipped_log(outputs.path("skipped_frames.txt"), std::ios::trunc);
+    // frames.csv: one line per frame, what the odometry did with it.
+    std::ofstream frames_csv(outputs.path("frames.csv"), std::ios::trunc);
+    frames_csv << "seq,stamp_s,status,x_m,y_m,yaw_rad,theta_L_rad,lodestar_confidence,lodestar_used,theta_P_rad,"
+                  "input_points,surface_points,correspondences,keyframe,stale_sectors,registration_ms,message\n";
+    std::map<std::string, std::uint64_t> status_counts;
     std::vector<std::string> skip_messages;
     std::uint64_t done = 0, skipped = 0;
 
@@ -102,6 +107,17 @@ RunReport run_job(const RunRequest& request) {
     control.on_frame = [&](const FrameOutcome& o) {
         outputs.add_pose({o.stamp_s, o.odometry.T_world_body});
         outputs.add_map_points(o.odometry.map_points_world);
+        const OdometryOutput& od = o.odometry;
+        ++status_counts[to_string(od.status)];
+        std::string message = od.message;
+        for (char& ch : message)
+            if (ch == ',' || ch == '\n') ch = ';';
+        frames_csv << fmt::format("{},{:.6f},{},{:.4f},{:.4f},{:.6f},{:.6f},{:.3f},{},{:.6f},{},{},{},{},{},{:.3f},{}\n",
+                                  o.seq, o.stamp_s, to_string(od.status), od.T_world_body.x, od.T_world_body.y,
+                                  od.T_world_body.yaw, o.lodestar ? o.lodestar->theta_rad : 0.0,
+                                  o.lodestar ? o.lodestar->confidence : 0.0, od.used_lodestar ? 1 : 0, od.theta_P_rad,
+                                  od.input_points, od.surface_points, od.correspondences, od.keyframe ? 1 : 0,
+                                  o.stale_sectors, od.registration_ms, message);
         ++done;
         if (!o.processed) {
             ++skipped;
@@ -126,6 +142,7 @@ RunReport run_job(const RunRequest& request) {
                      static_cast<unsigned long long>(skipped - kSkipMessagesShown),
                      outputs.path("skipped_frames.txt").c_str());
     skipped_log.close();
+    frames_csv.close();
     report.source_counters = source->counters();
     report.poses_written = outputs.trajectory().size();
 
@@ -150,6 +167,7 @@ RunReport run_job(const RunRequest& request) {
                    {"source_other", report.source_counters.other},
                    {"skip_messages", skip_messages}};
     s["poses_written"] = report.poses_written;
+    s["odometry_status"] = status_counts;
     s["wall_time_s"] = report.stats.wall_time_s;
     s["frames_per_second"] =
         report.stats.wall_time_s > 0 ? static_cast<double>(report.stats.frames_read) / report.stats.wall_time_s : 0.0;

@@ -11,7 +11,9 @@
 namespace lodestar::io {
 
 namespace {
-std::uint16_t le16(const std::uint8_t* p) { return static_cast<std::uint16_t>(p[0] | (p[1] << 8)); }
+std::uint16_t le16(const std::uint8_t* p) {
+    return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+}
 constexpr double kMaxPlausibleRangeM = 250000.0;
 }  // namespace
 
@@ -111,8 +113,8 @@ NavicoFrame decode_navico_frame(const std::uint8_t* data, std::size_t size, Navi
 }
 
 std::string Ipv4Endpoint::to_string() const {
-    return fmt::format("{}.{}.{}.{}:{}", address >> 24, (address >> 16) & 0xFF, (address >> 8) & 0xFF,
-                       address & 0xFF, port);
+    return fmt::format("{}.{}.{}.{}:{}", address >> 24, (address >> 16) & 0xFF, (address >> 8) & 0xFF, address & 0xFF,
+                       port);
 }
 
 std::optional<std::uint32_t> parse_ipv4(const std::string& text) {

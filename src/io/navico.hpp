@@ -37,7 +37,7 @@ inline constexpr int kNavicoMaxLines = 120;
 
 /// One decoded line with its raw header fields.
 struct NavicoLine {
-    Spoke spoke;  ///< time left NaN: the caller stamps it
+    Spoke spoke;        ///< time left NaN: the caller stamps it
     int angle_raw = 0;  ///< 0..4095
     int status = 0;
     int scan_number = 0;
@@ -59,7 +59,9 @@ struct NavicoFrame {
 NavicoFrame decode_navico_frame(const std::uint8_t* data, std::size_t size, NavicoModel model = NavicoModel::Auto);
 
 /// 4 -> 8 bit expansion of a sample nibble (x17: 0 -> 0, 15 -> 255).
-inline std::uint8_t expand_navico_nibble(unsigned nibble) { return static_cast<std::uint8_t>((nibble & 0xF) * 17); }
+inline std::uint8_t expand_navico_nibble(unsigned nibble) {
+    return static_cast<std::uint8_t>((nibble & 0xF) * 17);
+}
 
 /// True heading in radians (clockwise from north) if the heading word carries one (bit 0x4000, no other
 /// high bits), else nothing.

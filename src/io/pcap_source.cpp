@@ -12,14 +12,16 @@
 namespace lodestar::io {
 
 namespace {
-std::uint16_t be16(const std::uint8_t* p) { return static_cast<std::uint16_t>((p[0] << 8) | p[1]); }
+std::uint16_t be16(const std::uint8_t* p) {
+    return static_cast<std::uint16_t>((p[0] << 8) | p[1]);
+}
 std::uint32_t be32(const std::uint8_t* p) {
     return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | p[3];
 }
 constexpr std::size_t kMaxIpDatagram = 65535;
-constexpr int kLinkTypeIpv4 = 228;   // LINKTYPE_IPV4
-constexpr int kLinkTypeSll2 = 276;   // LINKTYPE_LINUX_SLL2
-constexpr int kLinkTypeRaw = 101;    // LINKTYPE_RAW (libpcap usually maps it to DLT_RAW)
+constexpr int kLinkTypeIpv4 = 228;  // LINKTYPE_IPV4
+constexpr int kLinkTypeSll2 = 276;  // LINKTYPE_LINUX_SLL2
+constexpr int kLinkTypeRaw = 101;   // LINKTYPE_RAW (libpcap usually maps it to DLT_RAW)
 }  // namespace
 
 Ipv4UdpExtractor::Ipv4UdpExtractor(const Limits& limits) : limits_(limits) {
@@ -37,9 +39,8 @@ void Ipv4UdpExtractor::expire(double now_s) {
     }
 }
 
-std::optional<UdpDatagram> Ipv4UdpExtractor::finish_udp(std::uint32_t src, std::uint32_t dst,
-                                                        const std::uint8_t* udp, std::size_t size, double time_s,
-                                                        std::uint64_t packet_number) {
+std::optional<UdpDatagram> Ipv4UdpExtractor::finish_udp(std::uint32_t src, std::uint32_t dst, const std::uint8_t* udp,
+                                                        std::size_t size, double time_s, std::uint64_t packet_number) {
     if (size < 8) {
         ++problems_["udp_too_short"];
         return std::nullopt;
@@ -165,9 +166,9 @@ PcapUdpReader::PcapUdpReader(const std::string& path, std::optional<Ipv4Endpoint
         default:
             pcap_close(p);
             pcap_ = nullptr;
-            throw InputError(fmt::format("{}: unsupported link type {} ({})", path, link_type_,
-                                         pcap_datalink_val_to_name(link_type_) ? pcap_datalink_val_to_name(link_type_)
-                                                                               : "unknown"));
+            throw InputError(
+                fmt::format("{}: unsupported link type {} ({})", path, link_type_,
+                            pcap_datalink_val_to_name(link_type_) ? pcap_datalink_val_to_name(link_type_) : "unknown"));
     }
 }
 

@@ -36,8 +36,7 @@ public:
     /// Feeds one IPv4 packet starting at its IP header (`size` captured bytes). Returns the UDP datagram this
     /// packet completes, if any. Malformed packets are counted in `problems()` and skipped.
     /// `destination_address`: when set, packets to other addresses are ignored before reassembly.
-    std::optional<UdpDatagram> add(const std::uint8_t* ip, std::size_t size, double time_s,
-                                   std::uint64_t packet_number,
+    std::optional<UdpDatagram> add(const std::uint8_t* ip, std::size_t size, double time_s, std::uint64_t packet_number,
                                    std::optional<std::uint32_t> destination_address = std::nullopt);
     const std::map<std::string, std::uint64_t>& problems() const { return problems_; }
     std::size_t pending() const { return pending_.size(); }
@@ -50,9 +49,9 @@ private:
         auto operator<=>(const Key&) const = default;
     };
     struct Pending {
-        std::vector<std::uint8_t> data;  // IP payload bytes (UDP header included)
+        std::vector<std::uint8_t> data;                           // IP payload bytes (UDP header included)
         std::vector<std::pair<std::size_t, std::size_t>> pieces;  // [begin, end) received
-        std::size_t total = 0;                                      // known once the last fragment came
+        std::size_t total = 0;                                    // known once the last fragment came
         double first_time_s = 0.0;
         std::uint64_t order = 0;
     };

@@ -19,14 +19,12 @@ SpokeGeometry SpokeGeometry::of(const Spoke& spoke, int direction, double azimut
 
 std::string SpokeGeometry::check() const {
     if (spokes_per_revolution < 1 || spokes_per_revolution > kMaxSpokesPerRevolution)
-        return fmt::format("spokes per revolution {} outside [1, {}]", spokes_per_revolution,
-                           kMaxSpokesPerRevolution);
+        return fmt::format("spokes per revolution {} outside [1, {}]", spokes_per_revolution, kMaxSpokesPerRevolution);
     if (samples_per_spoke < 2 || samples_per_spoke > kMaxSamplesPerSpoke)
         return fmt::format("samples per spoke {} outside [2, {}]", samples_per_spoke, kMaxSamplesPerSpoke);
     if (!std::isfinite(range_first_m) || !std::isfinite(range_last_m) || range_first_m < 0 ||
         range_last_m <= range_first_m)
-        return fmt::format("sample ranges {} .. {} m are not increasing and non-negative", range_first_m,
-                           range_last_m);
+        return fmt::format("sample ranges {} .. {} m are not increasing and non-negative", range_first_m, range_last_m);
     if (direction != 1 && direction != -1) return fmt::format("rotation direction {} is not +1 or -1", direction);
     if (!std::isfinite(azimuth_offset_rad)) return "azimuth offset is not finite";
     return {};
@@ -45,8 +43,7 @@ PolarGeometry SpokeGeometry::polar() const {
     return p;
 }
 
-RotationPeriodEstimator::RotationPeriodEstimator(int spokes_per_revolution, int window_packets,
-                                                 double nominal_period_s)
+RotationPeriodEstimator::RotationPeriodEstimator(int spokes_per_revolution, int window_packets, double nominal_period_s)
     : spokes_(std::max(1, spokes_per_revolution)),
       window_(std::max(2, window_packets)),
       nominal_(nominal_period_s > 0 ? nominal_period_s : 2.5),
@@ -95,7 +92,9 @@ void RotationPeriodEstimator::add(double time_s, int angle_index) {
     measured_ = true;
 }
 
-double RotationPeriodEstimator::period_s() const { return period_; }
+double RotationPeriodEstimator::period_s() const {
+    return period_;
+}
 
 double RotationPeriodEstimator::spoke_time(double arrival_s, int last_angle_index, int angle_index) const {
     const int behind = ((last_angle_index - angle_index) % spokes_ + spokes_) % spokes_;

@@ -27,9 +27,9 @@ inline constexpr int kMaxSamplesPerSpoke = 16384;
 struct Spoke {
     int angle_index = 0;
     int spokes_per_revolution = 0;
-    double range_first_m = 0.0;  ///< range of sample 0, metres
-    double range_last_m = 0.0;   ///< range of the last sample, metres
-    std::vector<std::uint8_t> samples;  ///< 8-bit intensities, near to far
+    double range_first_m = 0.0;                                ///< range of sample 0, metres
+    double range_last_m = 0.0;                                 ///< range of the last sample, metres
+    std::vector<std::uint8_t> samples;                         ///< 8-bit intensities, near to far
     double time_s = std::numeric_limits<double>::quiet_NaN();  ///< acquisition (or interpolated arrival) time
     std::optional<double> heading_rad;  ///< true heading of the bow, clockwise from north, radians, if sent
 };

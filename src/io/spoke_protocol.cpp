@@ -175,7 +175,9 @@ std::vector<std::uint8_t> encode_spokes(std::uint64_t first_seq, const std::vect
     return out;
 }
 
-std::vector<std::uint8_t> encode_keep_alive() { return frame(SpokeMessageType::KeepAlive, {}, false); }
+std::vector<std::uint8_t> encode_keep_alive() {
+    return frame(SpokeMessageType::KeepAlive, {}, false);
+}
 
 std::vector<std::uint8_t> encode_end_of_stream(std::uint64_t total_spokes) {
     std::vector<std::uint8_t> body;
@@ -258,13 +260,15 @@ std::optional<SpokeMessage> SpokeStreamDecoder::next() {
         std::size_t type_max = kSpokeProtocolMaxPayload;
         if (type == static_cast<std::uint8_t>(SpokeMessageType::KeepAlive)) type_max = 0;
         if (type == static_cast<std::uint8_t>(SpokeMessageType::EndOfStream)) type_max = 12;
-        if (type == static_cast<std::uint8_t>(SpokeMessageType::StreamConfig)) type_max = 45 + kSpokeProtocolMaxName + 4;
+        if (type == static_cast<std::uint8_t>(SpokeMessageType::StreamConfig))
+            type_max = 45 + kSpokeProtocolMaxName + 4;
         if (type == static_cast<std::uint8_t>(SpokeMessageType::Spokes) && config_)
-            type_max = std::min<std::size_t>(type_max, kSpokesFixed + 4 + static_cast<std::size_t>(kSpokeProtocolMaxBatch) *
-                                                            (kPerSpokeOverhead + config_->samples_per_spoke));
+            type_max = std::min<std::size_t>(type_max, kSpokesFixed + 4 +
+                                                           static_cast<std::size_t>(kSpokeProtocolMaxBatch) *
+                                                               (kPerSpokeOverhead + config_->samples_per_spoke));
         if (payload > type_max) {
             reject(type == static_cast<std::uint8_t>(SpokeMessageType::KeepAlive) ? "malformed_control"
-                                                                                 : "oversize_payload");
+                                                                                  : "oversize_payload");
             continue;
         }
         if (avail < kSpokeProtocolHeaderBytes + payload) return std::nullopt;

@@ -40,9 +40,9 @@ enum class SpokeTimeSource : std::uint8_t { Arrival = 0, Sensor = 1 };
 struct SpokeStreamConfig {
     int spokes_per_revolution = 0;
     int samples_per_spoke = 0;
-    double range_first_m = 0.0;  ///< range of sample 0
-    double range_last_m = 0.0;   ///< range of the last sample
-    int direction = -1;          ///< -1 clockwise (angle index grows clockwise seen from above), +1 ccw
+    double range_first_m = 0.0;       ///< range of sample 0
+    double range_last_m = 0.0;        ///< range of the last sample
+    int direction = -1;               ///< -1 clockwise (angle index grows clockwise seen from above), +1 ccw
     double azimuth_offset_rad = 0.0;  ///< azimuth of angle index 0, counter-clockwise from the bow
     double rotation_period_s = 0.0;   ///< 0 when unknown
     ContourRcs contour_rcs = ContourRcs::High;
@@ -56,9 +56,9 @@ struct SpokeStreamConfig {
 /// One decoded message. For Spokes, each spoke carries the geometry of the last StreamConfig.
 struct SpokeMessage {
     SpokeMessageType type = SpokeMessageType::KeepAlive;
-    SpokeStreamConfig config;    ///< StreamConfig
-    std::uint64_t first_seq = 0; ///< Spokes: sequence number of the first spoke (dense per stream)
-    std::vector<Spoke> spokes;   ///< Spokes
+    SpokeStreamConfig config;        ///< StreamConfig
+    std::uint64_t first_seq = 0;     ///< Spokes: sequence number of the first spoke (dense per stream)
+    std::vector<Spoke> spokes;       ///< Spokes
     std::uint64_t total_spokes = 0;  ///< EndOfStream: spokes the producer generated
 };
 
@@ -85,7 +85,9 @@ public:
     /// configuration is kept (a reconnect continues the stream).
     void finish();
     std::size_t buffered() const { return buffer_.size() - start_; }
-    static constexpr std::size_t max_buffered() { return kSpokeProtocolHeaderBytes + kSpokeProtocolMaxPayload + (1u << 20); }
+    static constexpr std::size_t max_buffered() {
+        return kSpokeProtocolHeaderBytes + kSpokeProtocolMaxPayload + (1u << 20);
+    }
     const std::map<std::string, std::uint64_t>& problems() const { return problems_; }
     const std::optional<SpokeStreamConfig>& config() const { return config_; }
 

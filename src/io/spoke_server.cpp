@@ -45,7 +45,8 @@ SpokeServer::SpokeServer(const SpokeServerOptions& options) : options_(options) 
     if (::bind(listen_fd_, reinterpret_cast<sockaddr*>(&addr), sizeof addr) != 0 || ::listen(listen_fd_, 1) != 0) {
         const std::string e = std::strerror(errno);
         ::close(listen_fd_);
-        throw InputError(fmt::format("spoke server: cannot listen on {}:{}: {}", options_.bind_address, options_.port, e));
+        throw InputError(
+            fmt::format("spoke server: cannot listen on {}:{}: {}", options_.bind_address, options_.port, e));
     }
     socklen_t len = sizeof addr;
     ::getsockname(listen_fd_, reinterpret_cast<sockaddr*>(&addr), &len);
@@ -194,8 +195,8 @@ std::vector<Spoke> image_to_spokes(const RadarFrame& frame, int spokes, int samp
                              fy * ((1 - fx) * img.at<std::uint8_t>(y1, x0) + fx * img.at<std::uint8_t>(y1, x1));
             s.samples[static_cast<std::size_t>(b)] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
         }
-        double t = frame.azimuth_times.empty() ? std::numeric_limits<double>::quiet_NaN()
-                                               : frame.azimuth_times.at(azimuth);
+        double t =
+            frame.azimuth_times.empty() ? std::numeric_limits<double>::quiet_NaN() : frame.azimuth_times.at(azimuth);
         if (!std::isfinite(t)) t = frame.stamp_s - period * (spokes - 1 - a) / spokes;
         s.time_s = t;
     }

@@ -59,11 +59,13 @@ std::optional<Uri> split_uri(const std::string& text) {
 void apply_navico_query(const std::string& uri, const Uri& u, StreamOptions& o) {
     for (const auto& [key, value] : u.query) {
         if (key == "interface") {
-            if (!parse_ipv4(value)) throw InputError(fmt::format("{}: interface '{}' is not an IPv4 address", uri, value));
+            if (!parse_ipv4(value))
+                throw InputError(fmt::format("{}: interface '{}' is not an IPv4 address", uri, value));
             o.interface_address = value;
         } else if (key == "model") {
             const auto m = parse_navico_model(value);
-            if (!m) throw InputError(fmt::format("{}: unknown Navico model '{}' (auto, br24, 3g, 4g, halo)", uri, value));
+            if (!m)
+                throw InputError(fmt::format("{}: unknown Navico model '{}' (auto, br24, 3g, 4g, halo)", uri, value));
             o.navico_model = *m;
         } else if (key == "radar") {
             if (value != "A" && value != "B" && value != "a" && value != "b")
@@ -205,7 +207,9 @@ void NavicoFrameAssembler::add_datagram(const std::uint8_t* data, std::size_t si
     }
 }
 
-void NavicoFrameAssembler::finish(std::vector<SourceFrame>& out) { assembler_.finish(out); }
+void NavicoFrameAssembler::finish(std::vector<SourceFrame>& out) {
+    assembler_.finish(out);
+}
 
 SourceCounters NavicoFrameAssembler::counters() const {
     SourceCounters c = assembler_.counters();
@@ -217,10 +221,7 @@ SourceCounters NavicoFrameAssembler::counters() const {
 
 // ---------------------------------------------------------------------------------------------------------------
 PcapNavicoSource::PcapNavicoSource(const std::string& path, const StreamOptions& options)
-    : path_(path),
-      reader_(path, options.pcap_filter),
-      endpoint_(options.pcap_filter),
-      navico_(options, path) {}
+    : path_(path), reader_(path, options.pcap_filter), endpoint_(options.pcap_filter), navico_(options, path) {}
 
 std::optional<Ipv4Endpoint> PcapNavicoSource::data_endpoint() const {
     std::lock_guard lock(mutex_);
@@ -335,8 +336,8 @@ void NavicoUdpSource::receive_loop() {
             endpoint = endpoint_;
         }
         if (!endpoint) {
-            const int beacon_fd = open_multicast_socket(kNavicoBeaconEndpoint, options_.interface_address, 0,
-                                                        "navico://auto beacon");
+            const int beacon_fd =
+                open_multicast_socket(kNavicoBeaconEndpoint, options_.interface_address, 0, "navico://auto beacon");
             const double deadline = wall_time_s() + options_.beacon_timeout_s;
             while (!stop_ && !endpoint && wall_time_s() < deadline) {
                 pollfd p{beacon_fd, POLLIN, 0};
@@ -374,8 +375,8 @@ void NavicoUdpSource::receive_loop() {
         if (::poll(&p, 1, 100) <= 0) continue;
         sockaddr_in from{};
         socklen_t from_len = sizeof from;
-        const ssize_t n = ::recvfrom(fd, buffer.data(), buffer.size(), MSG_TRUNC,
-                                     reinterpret_cast<sockaddr*>(&from), &from_len);
+        const ssize_t n =
+            ::recvfrom(fd, buffer.data(), buffer.size(), MSG_TRUNC, reinterpret_cast<sockaddr*>(&from), &from_len);
         if (n < 0) continue;
         const double t = wall_time_s();
         std::lock_guard lock(mutex_);
@@ -496,7 +497,10 @@ bool TcpSpokeSource::push_event(Event&& e) {
     const std::size_t n = e.spokes.size();
     const std::size_t bound = std::max<std::size_t>(1, options_.tcp_queue_spokes);
     // Backpressure: wait for room (a batch larger than the bound is admitted into an empty queue).
-    space_cv_.wait(lock, [&] { return stop_ || queued_spokes_ == 0 || queued_spokes_ + n <= bound; });
+    // Messages without spokes (configurations) are bounded too.
+    const std::size_t max_events = std::max<std::size_t>(64, bound);
+    space_cv_.wait(
+        lock, [&] { return stop_ || events_.empty() || (queued_spokes_ + n <= bound && events_.size() < max_events); });
     if (stop_) return false;
     queued_spokes_ += n;
     events_.push_back(std::move(e));
@@ -530,8 +534,8 @@ void TcpSpokeSource::reader_loop() {
             if (failures > options_.reconnect_attempts) {
                 Event e;
                 e.kind = Event::Failed;
-                e.message = fmt::format("tcp://{}:{}: cannot connect after {} attempts: {}", host_, port_, failures,
-                                        error);
+                e.message =
+                    fmt::format("tcp://{}:{}: cannot connect after {} attempts: {}", host_, port_, failures, error);
                 push_event(std::move(e));
                 return;
             }
@@ -604,7 +608,8 @@ void TcpSpokeSource::reader_loop() {
         if (failures > options_.reconnect_attempts) {
             Event e;
             e.kind = Event::Failed;
-            e.message = fmt::format("tcp://{}:{}: connection lost, {} reconnect attempts failed", host_, port_, failures);
+            e.message =
+                fmt::format("tcp://{}:{}: connection lost, {} reconnect attempts failed", host_, port_, failures);
             push_event(std::move(e));
             return;
         }
@@ -625,9 +630,9 @@ void TcpSpokeSource::handle(Event& e) {
             assembler_.set_orientation(e.config.direction, e.config.azimuth_offset_rad);
             assembler_.set_rotation_period(e.config.rotation_period_s);
             assembler_.set_contour_rcs(e.config.contour_rcs);
-            estimator_ = RotationPeriodEstimator(e.config.spokes_per_revolution, 64,
-                                                 e.config.rotation_period_s > 0 ? e.config.rotation_period_s
-                                                                                : options_.nominal_rotation_period_s);
+            estimator_ = RotationPeriodEstimator(
+                e.config.spokes_per_revolution, 64,
+                e.config.rotation_period_s > 0 ? e.config.rotation_period_s : options_.nominal_rotation_period_s);
             break;
         }
         case Event::Spokes: {
@@ -725,11 +730,11 @@ SourceCounters TcpSpokeSource::counters() const {
 
 std::string TcpSpokeSource::describe() const {
     std::lock_guard lock(state_mutex_);
-    return fmt::format("spoke stream tcp://{}:{}{}", host_, port_,
-                       config_ ? fmt::format(" ({}, {} spokes x {} samples, {} m)", config_->name,
-                                             config_->spokes_per_revolution, config_->samples_per_spoke,
-                                             config_->range_last_m)
-                               : std::string());
+    return fmt::format(
+        "spoke stream tcp://{}:{}{}", host_, port_,
+        config_ ? fmt::format(" ({}, {} spokes x {} samples, {} m)", config_->name, config_->spokes_per_revolution,
+                              config_->samples_per_spoke, config_->range_last_m)
+                : std::string());
 }
 
 // ---------------------------------------------------------------------------------------------------------------

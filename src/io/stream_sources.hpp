@@ -33,18 +33,18 @@ struct StreamOptions {
     std::string interface_address;           ///< multicast interface (IPv4); empty: the default interface
     double nominal_rotation_period_s = 2.5;  ///< per-spoke time interpolation before the period is measured
     int udp_receive_buffer_bytes = 8 << 20;
-    std::size_t udp_queue_datagrams = 512;  ///< received datagrams kept for next(); more are dropped, counted
-    double idle_timeout_s = 0.0;            ///< live UDP: end of stream after this long without data; 0 = never
-    double beacon_timeout_s = 10.0;         ///< navico://auto: wait this long for the beacon
-    char navico_radar = 'A';                ///< navico://auto: which radar of the beacon (A or B)
+    std::size_t udp_queue_datagrams = 512;    ///< received datagrams kept for next(); more are dropped, counted
+    double idle_timeout_s = 0.0;              ///< live UDP: end of stream after this long without data; 0 = never
+    double beacon_timeout_s = 10.0;           ///< navico://auto: wait this long for the beacon
+    char navico_radar = 'A';                  ///< navico://auto: which radar of the beacon (A or B)
     std::optional<Ipv4Endpoint> pcap_filter;  ///< capture files: data group (default: first Navico stream seen)
     // TCP.
-    int reconnect_attempts = 5;          ///< consecutive failed connection attempts before giving up
-    double reconnect_backoff_s = 0.2;    ///< first wait before reconnecting, doubled per failure
+    int reconnect_attempts = 5;        ///< consecutive failed connection attempts before giving up
+    double reconnect_backoff_s = 0.2;  ///< first wait before reconnecting, doubled per failure
     double reconnect_backoff_max_s = 5.0;
     double connect_timeout_s = 3.0;
-    double tcp_idle_timeout_s = 10.0;    ///< no byte (not even a keep-alive) for this long: reconnect
-    std::size_t tcp_queue_spokes = 8192; ///< spokes read ahead of next(); beyond, reading pauses (backpressure)
+    double tcp_idle_timeout_s = 10.0;     ///< no byte (not even a keep-alive) for this long: reconnect
+    std::size_t tcp_queue_spokes = 8192;  ///< spokes read ahead of next(); beyond, reading pauses (backpressure)
 };
 
 /// Opens `navico://`, `tcp://`, `pcap://` URIs and pcap/pcapng files; nullptr when the input is none of these.
@@ -129,9 +129,9 @@ private:
     StreamOptions options_;
     std::optional<Ipv4Endpoint> endpoint_;
     NavicoFrameAssembler navico_;
-    std::deque<SourceFrame> ready_;        // under state_mutex_ (with navico_, finished_)
+    std::deque<SourceFrame> ready_;  // under state_mutex_ (with navico_, finished_)
     mutable std::mutex state_mutex_;
-    mutable std::mutex mutex_;             // queue_ and the receiver's state
+    mutable std::mutex mutex_;  // queue_ and the receiver's state
     mutable std::condition_variable cv_;
     std::deque<Datagram> queue_;
     bool receiving_ = false;
@@ -185,7 +185,7 @@ private:
     std::optional<std::uint64_t> last_seq_;
     std::map<std::string, std::uint64_t> counts_;  // next() thread; with the assembler, under state_mutex_
     mutable std::mutex state_mutex_;
-    mutable std::mutex mutex_;  // events_ and the reader's counts
+    mutable std::mutex mutex_;            // events_ and the reader's counts
     mutable std::condition_variable cv_;  // events available
     std::condition_variable space_cv_;    // queue has room
     std::deque<Event> events_;

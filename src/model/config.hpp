@@ -43,7 +43,7 @@ struct FeatureConfig {
     int contour_high_threshold = 200;  ///< contour_rcs high: keep intensity >= this (high-pass)
     int contour_low_threshold = 120;   ///< contour_rcs low: keep 0 < intensity <= this (low-pass)
     int return_threshold = 1;          ///< intensity at or above which a pixel is a return at all
-    bool contour_boundary = true;      ///< contour = RCS-filtered pixels on the boundary of the return region
+    bool contour_boundary = false;      ///< contour = RCS-filtered pixels on the boundary of the return region
 };
 
 /// Elimination of sectors that were not refreshed since the previous image.
@@ -84,7 +84,7 @@ struct RegistrationConfig {
     double keyframe_distance_m = 0.0;  ///< 0 = auto: 4 px
     double keyframe_rotation_deg = 5.0;
     bool constant_velocity_prior = true;
-    bool motion_compensation = false;  ///< de-skew points with per-spoke times (or the rotation period)
+    bool motion_compensation = true;  ///< de-skew points with per-spoke times (or the rotation period)
     double max_speed_m_s = 30.0;       ///< implausible motion is rejected
     double max_yaw_rate_deg_s = 30.0;  ///< implausible rotation is rejected
     /// Extra association radius for a frame whose prior is uncertain (the first motion, after a failure):

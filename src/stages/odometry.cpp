@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 
 #include "stages/surface_points.hpp"
 
@@ -20,7 +21,12 @@ const char* to_string(OdometryOutput::Status status) {
 }
 
 Odometry::Odometry(const Config& resolved)
-    : config_(resolved), submap_(resolved.registration.submap_keyframes, resolved.surface.radius_m) {}
+    : config_(resolved), submap_(resolved.registration.submap_keyframes, resolved.surface.radius_m) {
+    const RegistrationConfig& r = resolved.registration;
+    if (!(resolved.surface.radius_m > 0.0 && r.loss_scale_m > 0.0 && r.association_radius_m > 0.0 &&
+          r.keyframe_distance_m > 0.0 && r.uncertain_prior_radius_m > 0.0))
+        throw std::invalid_argument("Odometry: configuration not resolved (call resolve() with the radar metadata)");
+}
 
 Odometry::Prior Odometry::predict(double stamp_s, const std::optional<double>& theta_L_rad) const {
     Prior prior;

@@ -59,7 +59,7 @@ const char* to_string(OdometryOutput::Status status);
 /// Sequential odometry. Not thread-safe: one frame at a time, in stream order (stamps non-decreasing).
 class Odometry {
 public:
-    /// `resolved` must have passed resolve() (metric fields > 0).
+    /// `resolved` must have passed resolve() (metric fields > 0); throws std::invalid_argument otherwise.
     explicit Odometry(const Config& resolved);
 
     /// Estimates T_world_body of the next frame; the first frame is the origin.

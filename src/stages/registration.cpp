@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
+#include <deque>
 #include <memory>
 
 namespace lodestar {
@@ -219,14 +220,18 @@ struct RoundResult {
 
 RoundResult solve_round(const std::vector<Match>& matches, const RegistrationConfig& config, double* pose) {
     const std::unique_ptr<ceres::LossFunction> loss = make_loss(config.loss, config.loss_scale_m);
-    ceres::Problem problem;  // owns cost functions and the per-residual ScaledLoss wrappers
+    std::deque<ceres::ScaledLoss> scaled_losses;  // outlive the problem, which does not own them
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    problem_options.disable_all_safety_checks = true;
+    ceres::Problem problem(problem_options);  // owns the cost functions
     for (const Match& m : matches) {
         // alpha of Eq. 6 scales the robust loss of each residual.
-        auto* scaled = new ceres::ScaledLoss(loss.get(), m.weight, ceres::DO_NOT_TAKE_OWNERSHIP);
-        problem.AddResidualBlock(make_cost(m, config), scaled, pose);
+        scaled_losses.emplace_back(loss.get(), m.weight, ceres::DO_NOT_TAKE_OWNERSHIP);
+        problem.AddResidualBlock(make_cost(m, config), &scaled_losses.back(), pose);
     }
     ceres::Solver::Options options;
-    options.linear_solver_type = ceres::DENSE_QR;
+    options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // 3 parameters: a 3 x 3 normal matrix
     options.minimizer_type = ceres::TRUST_REGION;
     options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
     options.max_num_iterations = config.max_solver_iterations;

@@ -83,7 +83,11 @@ struct RegistrationResult {
 
 /// Registers `source_body` (surface points in the body frame) to the submap, starting at `T_world_body_guess`.
 /// `extra_first_radius_m` widens the first round's association gate when the guess is uncertain; the gate then
-/// halves every round down to association_radius_m / 2, and the loss scale shrinks with it.
+/// halves every round down to association_radius_m / 2. While the gate is wider than association_radius_m the
+/// loss scale grows with it and the residual is point-to-line (fast capture); the configured residual refines.
+/// Failure: empty submap, too few correspondences or matched source points, solver failure, no convergence in
+/// max_rounds, inlier fraction too low, a correction from the guess beyond twice the first gate. Degenerate:
+/// the point-to-line information matrix is ill-conditioned (information_ratio < min_information_ratio).
 /// `resolved` must be resolved (association_radius_m, loss_scale_m > 0). Thread-safe (pure function).
 RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, const Submap& submap,
                                  const Pose2& T_world_body_guess, const RegistrationConfig& resolved,
