@@ -128,6 +128,10 @@ if(LODESTAR_BUILD_TESTS)
     add_test(NAME ${test_name} COMMAND ${test_name})
     set_tests_properties(${test_name} PROPERTIES TIMEOUT 900)
   endforeach()
+  # Replays a capture onto the loopback interface: alone, so that its multicast traffic meets no other test.
+  if(TEST test_io_navico_live)
+    set_tests_properties(test_io_navico_live PROPERTIES RUN_SERIAL TRUE)
+  endif()
 endif()
 
 file(GLOB LODESTAR_PERF_SOURCES CONFIGURE_DEPENDS perf/bench_*.cpp)

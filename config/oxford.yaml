@@ -18,7 +18,7 @@ features:
   contour_high_threshold: 200
   contour_low_threshold: 120
   return_threshold: 1
-  contour_boundary: true
+  contour_boundary: false
 overlap:
   enabled: false
   sectors: 256
@@ -48,7 +48,7 @@ registration:
   keyframe_distance_m: 0
   keyframe_rotation_deg: 5
   constant_velocity_prior: true
-  motion_compensation: false
+  motion_compensation: true
   max_speed_m_s: 30
   max_yaw_rate_deg_s: 30
   uncertain_prior_radius_m: 0

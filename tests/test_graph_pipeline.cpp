@@ -1,5 +1,6 @@
 // The flow graph: order, bounded frames in flight, placeholders for failed frames, thread-count invariance.
 #include <doctest/doctest.h>
+#include <fmt/format.h>
 
 #include <filesystem>
 #include <fstream>

@@ -451,3 +451,104 @@ TEST_CASE("timing: descriptor, spectrum and correlation on a 1024 px image") {
                         << " ms); spectrum " << spectrum_ms << " ms; correlate " << correlate_ms
                         << " ms (direct O(n^2) " << direct_ms << " ms)");
 }
+
+TEST_CASE("masked correlation recovers a rotation from a partial sector (overlapping publication)") {
+    // The previous image is a full revolution at heading h0; the current one repeats the previous image in 60 %
+    // of the azimuths (stale) and shows the body turned by d in the other 40 % (the refreshed sector).
+    const RadarMeta meta = square_meta(1024, 2.0);
+    const DescriptorConfig cfg = resolved_descriptor(meta, 45.0);
+    const DescriptorExtractor extractor(meta, cfg);
+    const DescriptorCorrelator correlator(cfg.azimuth_bins, cfg);
+    const int n = cfg.azimuth_bins;
+    const double heading0 = 0.37;
+    const cv::Mat prev_image = render_scene(meta, heading0, 1);
+    const Descriptor prev = extractor.compute(prev_image);
+    const DescriptorSpectrum prev_spec = correlator.spectrum(prev);
+    const int sectors = 256;
+    for (double d_deg : {-9.3, -4.0, 2.5, 7.7}) {
+        for (int start : {0, 70, 180}) {
+            StaleSectors stale;
+            stale.stale.assign(sectors, 1);
+            for (int s = 0; s < sectors * 2 / 5; ++s) stale.stale[(start + s) % sectors] = 0;
+            const Descriptor turned = extractor.compute(render_scene(meta, heading0 + d_deg * kDeg, 77));
+            // The current descriptor: stale bins copied from the previous one (pixel-identical sectors).
+            const std::vector<std::uint8_t> mask = refreshed_bins(n, stale);
+            Descriptor curr = prev;
+            int refreshed = 0;
+            for (int t = 0; t < n; ++t)
+                if (mask[t]) {
+                    curr.ray_sum[t] = turned.ray_sum[t];
+                    ++refreshed;
+                }
+            CAPTURE(d_deg);
+            CAPTURE(start);
+            CHECK(std::abs(refreshed - n * 2 / 5) <= n / sectors + 1);
+            // The plain correlation is pulled toward 0 by the stale 60 %.
+            const RotationEstimate plain = correlator.correlate(prev_spec, correlator.spectrum(curr));
+            CHECK(std::abs(plain.theta_rad / kDeg) < 0.5 * std::abs(d_deg));
+            const RotationEstimate masked = correlator.correlate(prev_spec, correlator.masked_spectrum(curr, mask));
+            CHECK(masked.valid);
+            CHECK(std::abs(masked.theta_rad / kDeg - d_deg) < 0.1);
+        }
+    }
+}
+
+TEST_CASE("masked spectrum: all-ones mask equals the plain spectrum, too few bins give nothing") {
+    const int n = 360;
+    Descriptor d;
+    d.ray_sum.resize(n);
+    for (int i = 0; i < n; ++i) d.ray_sum[i] = 3.0 + std::sin(3.0 * i * 2 * kPi / n) + 0.2 * std::cos(7.0 * i * 2 * kPi / n);
+    DescriptorConfig cfg;
+    const DescriptorCorrelator correlator(n, cfg);
+    const DescriptorSpectrum plain = correlator.spectrum(d);
+    const DescriptorSpectrum all = correlator.masked_spectrum(d, std::vector<std::uint8_t>(n, 1));
+    REQUIRE(plain.values.size() == all.values.size());
+    for (std::size_t k = 0; k < plain.values.size(); ++k) CHECK(std::abs(plain.values[k] - all.values[k]) < 1e-9);
+    CHECK(all.energy == doctest::Approx(plain.energy));
+    std::vector<std::uint8_t> two(n, 0);
+    two[5] = two[6] = 1;
+    CHECK(correlator.masked_spectrum(d, two).energy == 0.0);
+    CHECK_THROWS_AS(correlator.masked_spectrum(d, std::vector<std::uint8_t>(n - 1, 1)), std::invalid_argument);
+    CHECK_THROWS_AS(refreshed_bins(0, StaleSectors{}), std::invalid_argument);
+    CHECK(refreshed_bins(16, StaleSectors{}) == std::vector<std::uint8_t>(16, 1));
+}
+
+TEST_CASE("rotation over the acquisition span is scaled to the frame interval with the scan-skew correction") {
+    // Bin times: the previous image's bins acquired one revolution (2.5 s) before the current ones.
+    const int n = 64;
+    AzimuthTimes prev_times, curr_times;
+    prev_times.time_s.resize(128);
+    curr_times.time_s.resize(128);
+    for (int i = 0; i < 128; ++i) {
+        curr_times.time_s[i] = 100.0 + 0.01 * i;
+        prev_times.time_s[i] = curr_times.time_s[i] - 2.5;
+    }
+    prev_times.time_s[3] = std::numeric_limits<double>::quiet_NaN();  // a missing spoke is ignored
+    const std::vector<double> pb = descriptor_bin_times(n, prev_times);
+    const std::vector<double> cb = descriptor_bin_times(n, curr_times);
+    REQUIRE(pb.size() == static_cast<std::size_t>(n));
+    CHECK(cb[1] == doctest::Approx(100.02));
+    CHECK(descriptor_bin_times(n, AzimuthTimes{}).empty());
+    std::vector<std::uint8_t> mask(n, 0);
+    for (int t = 0; t < n / 2; ++t) mask[t] = 1;
+    CHECK(mean_acquisition_span(pb, cb, mask) == doctest::Approx(2.5));
+    CHECK(std::isnan(mean_acquisition_span(pb, cb, std::vector<std::uint8_t>(n, 0))));
+    CHECK(std::isnan(mean_acquisition_span({}, cb, {})));
+
+    // A hull turning at omega while the antenna sweeps clockwise at Omega = 2 pi / T: the images of the same
+    // azimuth slots one revolution apart are rotated by omega * T / (1 - omega / Omega) (src/sim/README.md).
+    const double T = 2.5;
+    for (double omega_deg : {-5.75, -2.0, 0.0, 3.0, 5.75}) {
+        const double omega = omega_deg * kDeg;
+        const double Omega = 2 * kPi / T;
+        const double image_rotation = omega * T / (1.0 - omega / Omega);
+        const double dt = 1.0;
+        CAPTURE(omega_deg);
+        CHECK(yaw_change_over_interval(image_rotation, T, dt, T) == doctest::Approx(omega * dt).epsilon(1e-9));
+        // Without the rotation period, only the span is scaled (the skew bias remains).
+        CHECK(yaw_change_over_interval(image_rotation, T, dt, 0.0) == doctest::Approx(image_rotation * dt / T));
+    }
+    // Unknown span or interval: unchanged.
+    CHECK(yaw_change_over_interval(0.1, std::numeric_limits<double>::quiet_NaN(), 1.0, 2.5) == 0.1);
+    CHECK(yaw_change_over_interval(0.1, 2.5, 0.0, 2.5) == 0.1);
+}

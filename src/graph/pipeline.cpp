@@ -56,6 +56,8 @@ struct FrameWork {
     bool has_stale = false;
     PointCloud points;
     std::optional<DescriptorSpectrum> spectrum;
+    /// The descriptor restricted to the azimuths refreshed since the previous image (set when sectors are stale).
+    std::optional<DescriptorSpectrum> refreshed_spectrum;
     std::string failure;           ///< empty while the frame is healthy
     std::string failure_category;  ///< counting key
     std::array<double, kStageCount> stage_seconds{};
@@ -94,6 +96,7 @@ struct PipelineState {
     std::uint64_t next_seq = 0;
     std::exception_ptr source_error;
     std::atomic<int> in_flight{0};
+    std::atomic<int> peak_in_flight{0};
 
     // Ordered overlap stage.
     std::shared_ptr<const StageKit> kit;
@@ -146,9 +149,15 @@ WorkPtr read_next(PipelineState& st, oneapi::tbb::flow_control& fc) {
     if (!w->source.error.empty())
         w->fail("source", fmt::format("{}: {}", w->source.origin, w->source.error));
     w->stage_seconds[static_cast<int>(Stage::Read)] = std::chrono::duration<double>(Clock::now() - t0).count();
-    const int now_in_flight = ++st.in_flight;
-    if (now_in_flight > st.stats.peak_frames_in_flight) st.stats.peak_frames_in_flight = now_in_flight;
     return w;
+}
+
+/// Counts a frame that passed admission; the peak is what the limiter really bounds.
+void admit(PipelineState& st) {
+    const int now = ++st.in_flight;
+    int peak = st.peak_in_flight.load();
+    while (now > peak && !st.peak_in_flight.compare_exchange_weak(peak, now)) {
+    }
 }
 
 void decode(FrameWork& w) {
@@ -182,7 +191,17 @@ void extract(FrameWork& w) {
 void describe(FrameWork& w) {
     run_stage(w, Stage::Descriptor, "descriptor", [&] {
         if (!w.kit->config.descriptor.enabled) return;
-        w.spectrum = w.kit->correlator.spectrum(w.kit->descriptor.compute(w.frame.image));
+        const DescriptorCorrelator& correlator = w.kit->correlator;
+        const Descriptor descriptor = w.kit->descriptor.compute(w.frame.image);
+        w.spectrum = correlator.spectrum(descriptor);
+        w.spectrum->bin_times_s = descriptor_bin_times(descriptor.bins(), w.frame.azimuth_times);
+        w.spectrum->stamp_s = w.frame.stamp_s;
+        if (w.has_stale && w.stale.count() > 0) {
+            // Overlapping publication (Eq. 7): only the refreshed bins measure the rotation since the last image.
+            w.refreshed_spectrum = correlator.masked_spectrum(descriptor, refreshed_bins(descriptor.bins(), w.stale));
+            w.refreshed_spectrum->bin_times_s = w.spectrum->bin_times_s;
+            w.refreshed_spectrum->stamp_s = w.frame.stamp_s;
+        }
     });
 }
 
@@ -197,9 +216,41 @@ OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<Rot
         in.points = std::move(w.points);
         in.azimuth_times = w.frame.azimuth_times;
         in.meta = w.frame.meta;
+        if (w.has_stale && w.stale.sectors() > 0)
+            in.refreshed_fraction = 1.0 - static_cast<double>(w.stale.count()) / w.stale.sectors();
         if (w.spectrum && st.prev_spectrum) {
-            lodestar = w.kit->correlator.correlate(*st.prev_spectrum, *w.spectrum);
-            if (lodestar->valid) in.theta_L_rad = lodestar->theta_rad;
+            const DescriptorSpectrum& prev = *st.prev_spectrum;
+            const DescriptorSpectrum& curr = w.refreshed_spectrum ? *w.refreshed_spectrum : *w.spectrum;
+            lodestar = w.kit->correlator.correlate(prev, curr);
+            const double raw_theta = lodestar->theta_rad;
+            // The peak is the rotation between the two acquisitions of the compared azimuths (one revolution
+            // apart for a partial image): scale it to this frame interval, correcting the scan skew.
+            const double dt = w.frame.stamp_s - prev.stamp_s;
+            const double period = w.frame.meta.rotation_period_s;
+            double span = mean_acquisition_span(prev.bin_times_s, curr.bin_times_s, curr.refreshed);
+            if (!std::isfinite(span)) span = curr.refreshed.empty() || !(period > 0.0) ? dt : period;
+            lodestar->theta_rad = yaw_change_over_interval(lodestar->theta_rad, span, dt, period);
+            const DescriptorConfig& dc = w.kit->config.descriptor;
+            lodestar->valid = lodestar->confidence >= dc.min_confidence &&
+                              std::abs(lodestar->theta_rad) <= deg_to_rad(dc.max_rotation_deg);
+            if (lodestar->valid) {
+                in.theta_L_rad = lodestar->theta_rad;
+                if (!curr.refreshed.empty() && prev.bin_times_s.size() == curr.bin_times_s.size()) {
+                    // Partial image: hand the odometry the rotation over the acquisition span itself.
+                    double from = 0.0, to = 0.0;
+                    std::size_t count = 0;
+                    for (std::size_t t = 0; t < curr.refreshed.size(); ++t) {
+                        if (!curr.refreshed[t] || !std::isfinite(curr.bin_times_s[t] - prev.bin_times_s[t])) continue;
+                        from += prev.bin_times_s[t];
+                        to += curr.bin_times_s[t];
+                        ++count;
+                    }
+                    if (count > 0 && std::isfinite(span) && span > 0.0) {
+                        in.theta_L_rad = yaw_change_over_interval(raw_theta, span, span, period);
+                        in.theta_L_span_s = std::make_pair(from / count, to / count);
+                    }
+                }
+            }
         }
         if (w.spectrum) st.prev_spectrum = std::move(w.spectrum);
         out = st.odometry->process(in);
@@ -234,7 +285,8 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
         flow::graph g;
         flow::input_node<WorkPtr> reader(g, [&st](oneapi::tbb::flow_control& fc) { return read_next(st, fc); });
         flow::limiter_node<WorkPtr, int> admission(g, static_cast<std::size_t>(max_in_flight));
-        flow::function_node<WorkPtr, WorkPtr> decoder(g, flow::unlimited, [](WorkPtr w) {
+        flow::function_node<WorkPtr, WorkPtr> decoder(g, flow::unlimited, [&st](WorkPtr w) {
+            admit(st);
             decode(*w);
             return w;
         });
@@ -319,6 +371,7 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
         g.wait_for_all();
     });
     st.stats.wall_time_s = std::chrono::duration<double>(Clock::now() - t_start).count();
+    st.stats.peak_frames_in_flight = st.peak_in_flight.load();
     if (st.source_error) {
         // Frames before the fatal error were all processed and handed to the sink; the caller decides
         // whether to write outputs before reporting the error.

@@ -377,6 +377,44 @@ DescriptorSpectrum DescriptorCorrelator::spectrum(const Descriptor& descriptor) 
     return out;
 }
 
+DescriptorSpectrum DescriptorCorrelator::masked_spectrum(const Descriptor& descriptor,
+                                                        const std::vector<std::uint8_t>& refreshed) const {
+    if (descriptor.bins() != bins_ || static_cast<int>(refreshed.size()) != bins_)
+        throw std::invalid_argument(fmt::format("DescriptorCorrelator: descriptor of {} bins and mask of {}, correlator {}",
+                                                descriptor.bins(), refreshed.size(), bins_));
+    const int n = bins_;
+    const int m = n / 2 + 1;
+    double mean = 0.0;
+    double raw_energy = 0.0;
+    int used = 0;
+    for (int i = 0; i < n; ++i) {
+        if (!refreshed[static_cast<std::size_t>(i)]) continue;
+        const double v = descriptor.ray_sum[static_cast<std::size_t>(i)];
+        mean += v;
+        raw_energy += v * v;
+        ++used;
+    }
+    DescriptorSpectrum out;
+    out.bins = n;
+    out.values.assign(static_cast<std::size_t>(m), {0.0, 0.0});
+    out.refreshed = refreshed;
+    if (used < 3) return out;
+    mean /= used;
+    RealBuffer real = make_real(n);
+    double energy = 0.0;
+    for (int i = 0; i < n; ++i) {
+        // Stale bins take the mean of the refreshed ones: zero after mean removal, no part in the correlation.
+        real[i] = refreshed[static_cast<std::size_t>(i)] ? descriptor.ray_sum[static_cast<std::size_t>(i)] - mean : 0.0;
+        energy += real[i] * real[i];
+    }
+    if (!(energy > 1e-18 * raw_energy) || !(energy > 0.0)) return out;
+    out.energy = energy;
+    ComplexBuffer spec = make_complex(m);
+    fftw_execute_dft_r2c(plans_->forward, real.get(), spec.get());
+    for (int k = 0; k < m; ++k) out.values[static_cast<std::size_t>(k)] = {spec[k][0], spec[k][1]};
+    return out;
+}
+
 std::vector<double> DescriptorCorrelator::correlation(const DescriptorSpectrum& prev,
                                                       const DescriptorSpectrum& curr) const {
     if (prev.bins != bins_ || curr.bins != bins_ || prev.values.size() != curr.values.size())
@@ -442,6 +480,50 @@ RotationEstimate correlate_direct(const Descriptor& prev, const Descriptor& curr
     const double offset = n * mean_a * mean_b;
     for (double& v : c) v -= offset;
     return analyse_correlation(c, config);
+}
+
+std::vector<std::uint8_t> refreshed_bins(int bins, const StaleSectors& stale) {
+    if (bins <= 0) throw std::invalid_argument(fmt::format("refreshed_bins: {} bins", bins));
+    std::vector<std::uint8_t> mask(static_cast<std::size_t>(bins), 1);
+    if (stale.sectors() == 0) return mask;
+    for (int t = 0; t < bins; ++t)
+        if (stale.is_stale(kTwoPi * t / bins)) mask[static_cast<std::size_t>(t)] = 0;
+    return mask;
+}
+
+std::vector<double> descriptor_bin_times(int bins, const AzimuthTimes& times) {
+    if (bins <= 0) throw std::invalid_argument(fmt::format("descriptor_bin_times: {} bins", bins));
+    std::vector<double> out;
+    if (times.empty()) return out;
+    out.resize(static_cast<std::size_t>(bins));
+    for (int t = 0; t < bins; ++t) out[static_cast<std::size_t>(t)] = times.at(kTwoPi * t / bins);
+    return out;
+}
+
+double mean_acquisition_span(const std::vector<double>& prev_times, const std::vector<double>& curr_times,
+                             const std::vector<std::uint8_t>& refreshed) {
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if (prev_times.empty() || prev_times.size() != curr_times.size()) return nan;
+    if (!refreshed.empty() && refreshed.size() != curr_times.size()) return nan;
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (std::size_t i = 0; i < curr_times.size(); ++i) {
+        if (!refreshed.empty() && !refreshed[i]) continue;
+        const double d = curr_times[i] - prev_times[i];
+        if (!std::isfinite(d)) continue;
+        sum += d;
+        ++count;
+    }
+    return count > 0 ? sum / static_cast<double>(count) : nan;
+}
+
+double yaw_change_over_interval(double theta_rad, double span_s, double dt_s, double rotation_period_s) {
+    if (!(std::isfinite(span_s) && span_s > 0.0 && std::isfinite(dt_s) && dt_s > 0.0)) return theta_rad;
+    // The landmark is re-seen theta / Omega after the span (scan skew, see the header); Omega = 2 pi / T.
+    const double skew_s = rotation_period_s > 0.0 ? theta_rad * rotation_period_s / kTwoPi : 0.0;
+    const double elapsed = span_s + skew_s;
+    if (!(elapsed > 0.0)) return theta_rad;
+    return dt_s * theta_rad / elapsed;
 }
 
 }  // namespace lodestar

@@ -25,12 +25,27 @@
 // correlation keeps falling: walking outward from the peak it ends at the running minimum once the correlation
 // has risen again by more than 1 % of (P - F). A flat correlation (empty image) gives 0, an ambiguous one (two
 // similar peaks, uncorrelated noise) a value near 1; a clean single peak gives large values (capped at 1000).
+//
+// Partial images (overlapping publication, Eq. 7): when only some azimuths were re-acquired since the previous
+// image, the stale bins of the current descriptor repeat the previous descriptor exactly and pull the
+// correlation to 0. `masked_spectrum` keeps only the refreshed bins of the current descriptor (their mean
+// removed over those bins, every stale bin set to that mean so it contributes nothing); correlated with the
+// previous frame's full spectrum, the peak is the rotation between the two acquisitions of those azimuths,
+// which are one antenna revolution apart, not one frame. `yaw_change_over_interval` turns that rotation into
+// the yaw change over the frame interval, with the scan-skew correction: the antenna sweeps clockwise at
+// Omega = 2 pi / T relative to the hull, so while the hull turns counter-clockwise by theta a landmark's body
+// azimuth falls by theta and the antenna reaches it theta / Omega later; the landmark is re-seen after
+// span + theta / Omega, and the yaw rate is theta / (span + theta / Omega) (a full-revolution image pair is
+// rotated by the yaw change / (1 - omega / Omega), see src/sim/README.md).
 #include <complex>
+#include <cstdint>
+#include <limits>
 #include <memory>
 #include <vector>
 
 #include "model/config.hpp"
 #include "model/frame.hpp"
+#include "stages/overlap.hpp"
 
 namespace lodestar {
 
@@ -80,11 +95,17 @@ struct RotationEstimate {
     bool valid = false;       ///< confidence >= min_confidence and |theta| <= max_rotation_deg
 };
 
-/// Spectrum of one mean-removed descriptor (n/2 + 1 complex values, FFTW's r2c layout).
+/// Spectrum of one mean-removed descriptor (n/2 + 1 complex values, FFTW's r2c layout), with the timing of the
+/// image it came from (filled by the caller, used to scale the rotation, see `yaw_change_over_interval`).
 struct DescriptorSpectrum {
     int bins = 0;
     std::vector<std::complex<double>> values;
-    double energy = 0.0;  ///< sum of squares of the mean-removed descriptor; 0 for a constant descriptor
+    double energy = 0.0;  ///< sum of squares of the mean-removed (used) bins; 0 for a constant descriptor
+    /// Bins that entered the spectrum (1) and bins masked out as stale (0); empty: all bins.
+    std::vector<std::uint8_t> refreshed;
+    /// Acquisition time of each bin (`descriptor_bin_times`); empty when unknown.
+    std::vector<double> bin_times_s;
+    double stamp_s = std::numeric_limits<double>::quiet_NaN();  ///< publication time of the image; NaN unknown
 };
 
 /// FFT circular cross-correlation (Eq. 2). Plans are made once in the constructor (under a process-wide mutex,
@@ -97,6 +118,11 @@ public:
 
     /// Per frame (parallel stage). Throws std::invalid_argument if the descriptor length differs.
     DescriptorSpectrum spectrum(const Descriptor& descriptor) const;
+    /// Spectrum of the refreshed bins only (`refreshed[t]` != 0): the mean of those bins removed, every other
+    /// bin set to that mean, so that only refreshed bins contribute to the correlation. An all-ones mask gives
+    /// `spectrum(descriptor)`; an empty result (energy 0) when fewer than 3 bins are refreshed. Throws
+    /// std::invalid_argument if the descriptor or mask length differs.
+    DescriptorSpectrum masked_spectrum(const Descriptor& descriptor, const std::vector<std::uint8_t>& refreshed) const;
     /// Rotation from prev to curr (serial stage).
     RotationEstimate correlate(const DescriptorSpectrum& prev, const DescriptorSpectrum& curr) const;
     /// The mean-removed circular correlation c[m] = sum_i curr[i] * prev[(i + m) mod n] (for tests and plots).
@@ -118,5 +144,25 @@ RotationEstimate correlate_direct(const Descriptor& prev, const Descriptor& curr
 
 /// Peak search, parabolic refinement and confidence of a mean-removed circular correlation (c[m] as above).
 RotationEstimate analyse_correlation(const std::vector<double>& correlation, const DescriptorConfig& config);
+
+/// Refreshed-bin mask of a descriptor of `bins` bins: bin t (azimuth 2 pi t / bins) is 1 unless its azimuth lies
+/// in a stale sector. All ones when `stale` has no sectors. Throws std::invalid_argument when bins <= 0.
+std::vector<std::uint8_t> refreshed_bins(int bins, const StaleSectors& stale);
+
+/// Acquisition time of each descriptor bin: the time of azimuth 2 pi t / bins in `times` (NaN where unknown);
+/// empty when `times` is empty. Throws std::invalid_argument when bins <= 0.
+std::vector<double> descriptor_bin_times(int bins, const AzimuthTimes& times);
+
+/// Mean of curr_times[t] - prev_times[t] over the bins with refreshed[t] != 0 (all bins when `refreshed` is
+/// empty) where both are finite: the time between the two acquisitions that a masked correlation compares.
+/// NaN when the vectors are empty, differ in length, or no bin qualifies.
+double mean_acquisition_span(const std::vector<double>& prev_times, const std::vector<double>& curr_times,
+                             const std::vector<std::uint8_t>& refreshed);
+
+/// Yaw change over `dt_s` from a descriptor rotation `theta_rad` measured between acquisitions `span_s` apart:
+/// dt * theta / (span + theta * T / (2 pi)) with T = `rotation_period_s` (scan skew, see the top of this
+/// header); no skew correction when T <= 0. Returns `theta_rad` unchanged when span or dt is not positive
+/// and finite.
+double yaw_change_over_interval(double theta_rad, double span_s, double dt_s, double rotation_period_s);
 
 }  // namespace lodestar

@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "stages/surface_points.hpp"
@@ -75,9 +76,43 @@ void Odometry::refine_compensation(const OdometryInput& in, const Prior& prior, 
     if (refined.registration.success) f = std::move(refined);
 }
 
+/// Mean time between the acquisition of each point's azimuth in `earlier` and in `later`; NaN when unknown.
+static double acquisition_span(const OdometryInput& earlier, const OdometryInput& later) {
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (const RadarPoint& p : later.points) {
+        const std::optional<double> t1 = acquisition_time(p.azimuth_rad, later.azimuth_times, later.meta, later.stamp_s);
+        const std::optional<double> t0 =
+            acquisition_time(p.azimuth_rad, earlier.azimuth_times, earlier.meta, earlier.stamp_s);
+        if (!t0 || !t1 || !std::isfinite(*t1 - *t0)) continue;
+        sum += *t1 - *t0;
+        ++count;
+    }
+    return count > 0 ? sum / static_cast<double>(count) : std::numeric_limits<double>::quiet_NaN();
+}
+
+void Odometry::first_motion(const OdometryInput& in, const Prior& prior, FrameFit& f) {
+    if (!f.registration.success) return;
+    const OdometryInput& first = *first_input_;
+    const double span = acquisition_span(first, in);
+    if (!(span > 0.0)) return;
+    const BodyVelocity v = velocity_between(last_pose_.inverse() * f.registration.T_world_body, span);
+    submap_.replace_oldest(compute_surface_points(
+        compensate_motion(first.points, first.azimuth_times, first.meta, first.stamp_s, v), config_.surface));
+    FrameFit g = fit(in, v, last_pose_ * integrate(v, prior.dt_s), 0.0);
+    if (g.registration.success) {
+        refine_compensation(in, prior, v, g);
+        f = std::move(g);
+    } else {
+        submap_.replace_oldest(compute_surface_points(first.points, config_.surface));
+    }
+}
+
 OdometryOutput Odometry::process(const OdometryInput& in) {
     const auto t0 = std::chrono::steady_clock::now();
-    const Prior prior = predict(in.stamp_s, in.theta_L_rad);
+    std::optional<double> theta_L = in.theta_L_rad;
+    if (theta_L && in.theta_L_span_s) theta_L = yaw_change_from_span(in);
+    const Prior prior = predict(in.stamp_s, theta_L);
     const bool timing_known = !in.azimuth_times.empty() || in.meta.rotation_period_s > 0.0;
     const bool compensate = initialised_ && config_.registration.motion_compensation && timing_known;
     const std::optional<BodyVelocity> velocity =
@@ -89,7 +124,12 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
         out.registration_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         return out;
     }
-    if (compensate && prior.dt_s > 0.0) refine_compensation(in, prior, *velocity, f);
+    if (compensate && prior.dt_s > 0.0) {
+        if (first_input_ && !velocity_known_)
+            first_motion(in, prior, f);
+        else
+            refine_compensation(in, prior, *velocity, f);
+    }
 
     OdometryOutput out;
     out.seq = in.seq;
@@ -107,7 +147,22 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     out.theta_L_rad = prior.theta_L_rad;
     out.theta_P_rad = wrap_angle(out.T_world_body.yaw - last_pose_.yaw - prior.theta_L_rad);
     out.keyframe = out.status != OdometryOutput::Status::Failed && is_keyframe(out.T_world_body);
-    if (out.keyframe) submap_.add(transform(f.surface, out.T_world_body), out.T_world_body);
+    const bool partial = in.refreshed_fraction < 1.0;
+    if (out.status != OdometryOutput::Status::Failed && partial) {
+        RecentScan scan;
+        scan.fraction = std::max(in.refreshed_fraction, 0.0);
+        scan.points_world = f.points;
+        for (RadarPoint& p : scan.points_world) p.position_m = out.T_world_body * p.position_m;
+        remember(std::move(scan));
+    } else if (!partial) {
+        recent_.clear();
+    }
+    if (out.keyframe) {
+        if (partial && !recent_.empty())
+            submap_.add(keyframe_surface_world(), out.T_world_body);
+        else
+            submap_.add(transform(f.surface, out.T_world_body), out.T_world_body);
+    }
     accept(out, prior);
     if (first_input_ && velocity_known_) compensate_first_keyframe(velocity_);
     out.map_points_world.reserve(f.points.size());
@@ -130,6 +185,7 @@ OdometryOutput Odometry::first_frame(const OdometryInput& in, const PointCloud& 
     velocity_known_ = false;
     last_pose_ = Pose2{};
     last_stamp_s_ = in.stamp_s;
+    yaw_history_.assign(1, {in.stamp_s, 0.0});
     out.map_points_world.reserve(points.size());
     for (const RadarPoint& p : points) out.map_points_world.push_back(p.position_m);
     return out;
@@ -161,7 +217,33 @@ void Odometry::judge(const RegistrationResult& r, const Prior& prior, OdometryOu
     }
 }
 
+std::optional<double> Odometry::yaw_at(double t_s) const {
+    if (yaw_history_.empty() || !std::isfinite(t_s)) return std::nullopt;
+    if (t_s < yaw_history_.front().first || t_s > yaw_history_.back().first) return std::nullopt;
+    for (std::size_t i = 1; i < yaw_history_.size(); ++i) {
+        const auto& [t1, y1] = yaw_history_[i];
+        if (t_s > t1) continue;
+        const auto& [t0, y0] = yaw_history_[i - 1];
+        return t1 > t0 ? y0 + (y1 - y0) * (t_s - t0) / (t1 - t0) : y1;
+    }
+    return yaw_history_.back().second;
+}
+
+std::optional<double> Odometry::yaw_change_from_span(const OdometryInput& in) const {
+    const auto& [from_s, to_s] = *in.theta_L_span_s;
+    const std::optional<double> yaw_from = yaw_at(from_s);
+    if (!yaw_from || yaw_history_.empty() || !(to_s > from_s)) return std::nullopt;
+    // yaw(to) = yaw(from) + theta_L, then on to the stamp at the current yaw rate.
+    const double yaw_to = *yaw_from + *in.theta_L_rad;
+    return yaw_to - yaw_history_.back().second + velocity_.yaw_rate * (in.stamp_s - to_s);
+}
+
 void Odometry::accept(const OdometryOutput& out, const Prior& prior) {
+    const double unwrapped =
+        yaw_history_.empty() ? out.T_world_body.yaw
+                             : yaw_history_.back().second + wrap_angle(out.T_world_body.yaw - last_pose_.yaw);
+    yaw_history_.emplace_back(out.stamp_s, unwrapped);
+    while (yaw_history_.size() > 16) yaw_history_.pop_front();
     if (out.status == OdometryOutput::Status::Failed) {
         velocity_known_ = false;  // the next frame gates wide: the prior may be off
     } else if (prior.dt_s > 0.0) {
@@ -179,6 +261,26 @@ void Odometry::compensate_first_keyframe(const BodyVelocity& velocity) {
         submap_.replace_oldest(compute_surface_points(points, config_.surface));
     }
     first_input_.reset();
+}
+
+void Odometry::remember(RecentScan scan) {
+    recent_.push_back(std::move(scan));
+    // Drop the oldest scans while the others still cover a revolution.
+    double covered = 0.0;
+    for (const RecentScan& r : recent_) covered += r.fraction;
+    while (recent_.size() > 1 && covered - recent_.front().fraction >= 1.0) {
+        covered -= recent_.front().fraction;
+        recent_.pop_front();
+    }
+}
+
+std::vector<SurfacePoint> Odometry::keyframe_surface_world() const {
+    PointCloud all;
+    std::size_t total = 0;
+    for (const RecentScan& r : recent_) total += r.points_world.size();
+    all.reserve(total);
+    for (const RecentScan& r : recent_) all.insert(all.end(), r.points_world.begin(), r.points_world.end());
+    return compute_surface_points(all, config_.surface);
 }
 
 bool Odometry::is_keyframe(const Pose2& T_world_body) const {

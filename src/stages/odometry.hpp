@@ -3,8 +3,10 @@
 // oriented surface points, scan-to-submap registration, failure handling and the keyframe submap.
 #include <Eigen/Core>
 #include <cstdint>
+#include <deque>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "model/config.hpp"
@@ -25,6 +27,15 @@ struct OdometryInput {
     RadarMeta meta;
     /// LodeStar rotation prev -> curr (yaw change of the body, Eq. 2) when the descriptor was trusted.
     std::optional<double> theta_L_rad;
+    /// Fraction of the azimuths acquired since the previous image (Eq. 7): 1 for a full-revolution image, less
+    /// when the stale sectors were removed from `points`. A keyframe of a partial scan is completed with the
+    /// preceding scans up to one revolution of azimuth (see `Odometry`).
+    double refreshed_fraction = 1.0;
+    /// When set (a partial image), `theta_L_rad` is not the yaw change prev -> curr but the yaw change between
+    /// the mean acquisition times of the compared azimuths, from `theta_L_span_s->first` (previous image) to
+    /// `->second` (this image), one revolution apart. The odometry anchors it on its own yaw history at the
+    /// first time and extrapolates from the second time to the stamp with the current yaw rate.
+    std::optional<std::pair<double, double>> theta_L_span_s;
 };
 
 /// The pose of one frame and how it was obtained.
@@ -57,6 +68,13 @@ struct OdometryOutput {
 const char* to_string(OdometryOutput::Status status);
 
 /// Sequential odometry. Not thread-safe: one frame at a time, in stream order (stamps non-decreasing).
+///
+/// Partial scans (overlapping publication, `OdometryInput::refreshed_fraction` < 1): a partial scan registers
+/// against the submap like a full one, but a keyframe made of it alone would cover only the refreshed sector,
+/// and the next scans, refreshed elsewhere, would find little to match. So a keyframe of a partial scan holds
+/// the points of the last registered scans (each in the world frame at its own registered pose, motion
+/// compensated) back until their refreshed fractions add up to a full revolution; its surface points are
+/// computed on that union. Full-revolution keyframes are the scan alone, as before.
 class Odometry {
 public:
     /// `resolved` must have passed resolve() (metric fields > 0); throws std::invalid_argument otherwise.
@@ -102,11 +120,34 @@ private:
     /// Once the first motion is known, re-makes the first keyframe with motion compensation (it was taken
     /// before any velocity estimate, so its sweep is distorted).
     void compensate_first_keyframe(const BodyVelocity& velocity);
+    /// The first motion: the first keyframe is not de-skewed yet, so the registration measured the motion
+    /// between the two acquisitions of the matched azimuths, which for a partial scan are one revolution apart,
+    /// not one frame. Takes the velocity as that motion over the mean acquisition span, de-skews the first
+    /// keyframe and the scan with it and registers again.
+    void first_motion(const OdometryInput& in, const Prior& prior, FrameFit& f);
     /// Re-does the fit once with the registered velocity when it differs from the one used for de-skewing.
     void refine_compensation(const OdometryInput& in, const Prior& prior, const BodyVelocity& used,
                              FrameFit& f) const;
 
+    /// A registered scan's points in the world frame and the fraction of the circle it covers.
+    struct RecentScan {
+        PointCloud points_world;
+        double fraction = 1.0;
+    };
+    /// Keeps `scan` and the older recent scans still needed to cover one revolution together with it.
+    void remember(RecentScan scan);
+    /// Surface points (world frame) of a keyframe from the recent scans (the newest is the keyframe's own).
+    std::vector<SurfacePoint> keyframe_surface_world() const;
+
+    /// The yaw change prev -> curr from a LodeStar rotation over an acquisition span (see OdometryInput);
+    /// empty when the history does not reach back to the span's start.
+    std::optional<double> yaw_change_from_span(const OdometryInput& in) const;
+    /// Unwrapped yaw at time t by linear interpolation of the history; empty outside it.
+    std::optional<double> yaw_at(double t_s) const;
+
     Config config_;
+    std::deque<std::pair<double, double>> yaw_history_;  ///< (stamp, unwrapped yaw) of the last frames
+    std::deque<RecentScan> recent_;  ///< newest last; only while scans are partial
     std::optional<OdometryInput> first_input_;  ///< kept until the first keyframe is compensated
     Submap submap_;
     bool initialised_ = false;

@@ -1,62 +1,92 @@
 #include "stages/registration.hpp"
 
-#include <ceres/ceres.h>
 #include <fmt/format.h>
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
-#include <deque>
-#include <memory>
 
 namespace lodestar {
 
 // ---------------------------------------------------------------------------------------------------------------
 // Nearest-neighbour grid of one keyframe
 
-std::int64_t SurfaceIndex::key_of(std::int32_t ix, std::int32_t iy) const {
-    return (static_cast<std::int64_t>(ix) << 32) | static_cast<std::uint32_t>(iy);
-}
-
 SurfaceIndex::SurfaceIndex(std::vector<SurfacePoint> points_world, double cell_size_m)
     : cell_size_(cell_size_m > 0.0 ? cell_size_m : 1.0) {
-    auto key_of_point = [&](const SurfacePoint& p) {
-        return key_of(static_cast<std::int32_t>(std::floor(p.mean.x() / cell_size_)),
-                      static_cast<std::int32_t>(std::floor(p.mean.y() / cell_size_)));
-    };
-    std::stable_sort(points_world.begin(), points_world.end(),
-                     [&](const SurfacePoint& a, const SurfacePoint& b) { return key_of_point(a) < key_of_point(b); });
-    points_ = std::move(points_world);
-    for (std::size_t i = 0; i < points_.size(); ++i) {
-        const std::int64_t k = key_of_point(points_[i]);
-        if (keys_.empty() || keys_.back() != k) {
-            keys_.push_back(k);
-            begin_.push_back(i);
-        }
+    if (points_world.empty()) {
+        cell_begin_.assign(1, 0);
+        return;
     }
-    begin_.push_back(points_.size());
+    double x_lo = points_world.front().mean.x(), x_hi = x_lo;
+    double y_lo = points_world.front().mean.y(), y_hi = y_lo;
+    for (const SurfacePoint& p : points_world) {
+        x_lo = std::min(x_lo, p.mean.x());
+        x_hi = std::max(x_hi, p.mean.x());
+        y_lo = std::min(y_lo, p.mean.y());
+        y_hi = std::max(y_hi, p.mean.y());
+    }
+    // Bounded grid memory whatever the spread of the points: coarser cells give the same answers, only slower.
+    constexpr double kMaxCells = 1 << 22;
+    while ((std::floor(x_hi / cell_size_) - std::floor(x_lo / cell_size_) + 1.0) *
+               (std::floor(y_hi / cell_size_) - std::floor(y_lo / cell_size_) + 1.0) > kMaxCells)
+        cell_size_ *= 2.0;
+    min_x_ = static_cast<std::int32_t>(std::floor(x_lo / cell_size_));
+    min_y_ = static_cast<std::int32_t>(std::floor(y_lo / cell_size_));
+    columns_ = static_cast<std::int32_t>(std::floor(x_hi / cell_size_)) - min_x_ + 1;
+    rows_ = static_cast<std::int32_t>(std::floor(y_hi / cell_size_)) - min_y_ + 1;
+    auto cell_of = [&](const SurfacePoint& p) {
+        const auto ix = static_cast<std::int32_t>(std::floor(p.mean.x() / cell_size_)) - min_x_;
+        const auto iy = static_cast<std::int32_t>(std::floor(p.mean.y() / cell_size_)) - min_y_;
+        return static_cast<std::size_t>(ix) * static_cast<std::size_t>(rows_) + static_cast<std::size_t>(iy);
+    };
+    // Counting sort by cell (stable: points of one cell keep their input order).
+    const std::size_t cells = static_cast<std::size_t>(columns_) * static_cast<std::size_t>(rows_);
+    cell_begin_.assign(cells + 1, 0);
+    std::vector<std::uint32_t> cell_index(points_world.size());
+    for (std::size_t i = 0; i < points_world.size(); ++i) {
+        cell_index[i] = static_cast<std::uint32_t>(cell_of(points_world[i]));
+        ++cell_begin_[cell_index[i] + 1];
+    }
+    for (std::size_t c = 0; c < cells; ++c) cell_begin_[c + 1] += cell_begin_[c];
+    std::vector<std::uint32_t> fill(cell_begin_.begin(), cell_begin_.end() - 1);
+    points_.resize(points_world.size());
+    packed_.resize(points_world.size());
+    for (std::size_t i = 0; i < points_world.size(); ++i) {
+        const std::uint32_t slot = fill[cell_index[i]]++;
+        points_[slot] = std::move(points_world[i]);
+        const SurfacePoint& q = points_[slot];
+        packed_[slot] = {q.mean.x(), q.mean.y(), q.normal.x(), q.normal.y()};
+    }
 }
 
 int SurfaceIndex::nearest(const Eigen::Vector2d& p, const Eigen::Vector2d& normal, double radius_m,
                           double min_normal_cos) const {
-    const auto x0 = static_cast<std::int32_t>(std::floor((p.x() - radius_m) / cell_size_));
-    const auto x1 = static_cast<std::int32_t>(std::floor((p.x() + radius_m) / cell_size_));
-    const auto y0 = static_cast<std::int32_t>(std::floor((p.y() - radius_m) / cell_size_));
-    const auto y1 = static_cast<std::int32_t>(std::floor((p.y() + radius_m) / cell_size_));
+    if (points_.empty()) return -1;
+    // Cell ranges clamped to the grid (in double first, so that far-away queries cannot overflow).
+    const auto clamp_cell = [](double v, std::int32_t lo, std::int32_t count) {
+        return static_cast<std::int32_t>(std::clamp(v - lo, -1.0, static_cast<double>(count)));
+    };
+    const std::int32_t x0 = clamp_cell(std::floor((p.x() - radius_m) / cell_size_), min_x_, columns_);
+    const std::int32_t x1 = clamp_cell(std::floor((p.x() + radius_m) / cell_size_), min_x_, columns_);
+    const std::int32_t y0 = clamp_cell(std::floor((p.y() - radius_m) / cell_size_), min_y_, rows_);
+    const std::int32_t y1 = clamp_cell(std::floor((p.y() + radius_m) / cell_size_), min_y_, rows_);
+    if (x1 < 0 || y1 < 0 || x0 >= columns_ || y0 >= rows_) return -1;
+    const std::int32_t row_first = std::max(y0, 0), row_last = std::min(y1, rows_ - 1);
+    const double px = p.x(), py = p.y(), nx = normal.x(), ny = normal.y();
     int best = -1;
     double best_d2 = radius_m * radius_m;
-    for (std::int32_t ix = x0; ix <= x1; ++ix) {
-        // Cells of one column are contiguous in key order: one binary search per column.
-        auto it = std::lower_bound(keys_.begin(), keys_.end(), key_of(ix, y0));
-        for (; it != keys_.end() && *it <= key_of(ix, y1); ++it) {
-            const std::size_t cell = static_cast<std::size_t>(it - keys_.begin());
-            for (std::size_t i = begin_[cell]; i < begin_[cell + 1]; ++i) {
-                const SurfacePoint& q = points_[i];
-                const double d2 = (q.mean - p).squaredNorm();
-                if (d2 < best_d2 && q.normal.dot(normal) >= min_normal_cos) {
-                    best_d2 = d2;
-                    best = static_cast<int>(i);
-                }
+    for (std::int32_t ix = std::max(x0, 0); ix <= std::min(x1, columns_ - 1); ++ix) {
+        // The cells of one column are one contiguous range of points.
+        const std::size_t column = static_cast<std::size_t>(ix) * static_cast<std::size_t>(rows_);
+        const std::uint32_t first = cell_begin_[column + static_cast<std::size_t>(row_first)];
+        const std::uint32_t last = cell_begin_[column + static_cast<std::size_t>(row_last) + 1];
+        for (std::uint32_t i = first; i < last; ++i) {
+            const Packed& q = packed_[i];
+            const double dx = q.x - px, dy = q.y - py;
+            const double d2 = dx * dx + dy * dy;
+            if (d2 < best_d2 && q.normal_x * nx + q.normal_y * ny >= min_normal_cos) {
+                best_d2 = d2;
+                best = static_cast<int>(i);
             }
         }
     }
@@ -101,14 +131,20 @@ std::vector<Match> associate(const std::vector<SurfacePoint>& source_body, const
                              const Pose2& T_world_body, double radius_m, const RegistrationConfig& config) {
     const double min_cos = std::cos(deg_to_rad(config.max_normal_angle_deg));
     const Eigen::Matrix2d R = T_world_body.rotation();
+    // The source points in the world frame, once for all keyframes.
+    std::vector<Eigen::Vector2d> p_world(source_body.size()), n_world(source_body.size());
+    for (std::size_t i = 0; i < source_body.size(); ++i) {
+        p_world[i] = T_world_body * source_body[i].mean;
+        n_world[i] = R * source_body[i].normal;
+    }
     std::vector<Match> matches;
     matches.reserve(source_body.size() * submap.size());
     for (std::size_t k = 0; k < submap.size(); ++k) {
         const SurfaceIndex& keyframe = submap.keyframe(k);
-        for (const SurfacePoint& s : source_body) {
-            const Eigen::Vector2d p = T_world_body * s.mean;
-            const Eigen::Vector2d n = R * s.normal;
-            const int j = keyframe.nearest(p, n, radius_m, min_cos);
+        for (std::size_t i = 0; i < source_body.size(); ++i) {
+            const SurfacePoint& s = source_body[i];
+            const Eigen::Vector2d& n = n_world[i];
+            const int j = keyframe.nearest(p_world[i], n, radius_m, min_cos);
             if (j < 0) continue;
             const SurfacePoint& t = keyframe.points()[static_cast<std::size_t>(j)];
             matches.push_back({&s, &t, config.similarity_weight ? similarity_weight(s, n, t) : 1.0});
@@ -119,50 +155,12 @@ std::vector<Match> associate(const std::vector<SurfacePoint>& source_body, const
 
 // ---------------------------------------------------------------------------------------------------------------
 // Residuals (pose = (x, y, theta) of T_world_body)
-
-template <typename T>
-Eigen::Matrix<T, 2, 1> to_world(const T* pose, const Eigen::Vector2d& p_body) {
-    const T c = ceres::cos(pose[2]), s = ceres::sin(pose[2]);
-    return {c * p_body.x() - s * p_body.y() + pose[0], s * p_body.x() + c * p_body.y() + pose[1]};
-}
-
-/// n_t . (T p_s - mu_t): distance to the target's tangent line.
-struct PointToLineResidual {
-    Eigen::Vector2d source, target, normal;
-    template <typename T>
-    bool operator()(const T* pose, T* residual) const {
-        const Eigen::Matrix<T, 2, 1> p = to_world(pose, source);
-        residual[0] = normal.x() * (p.x() - target.x()) + normal.y() * (p.y() - target.y());
-        return true;
-    }
-};
-
-/// T p_s - mu_t (Eq. 4).
-struct PointToPointResidual {
-    Eigen::Vector2d source, target;
-    template <typename T>
-    bool operator()(const T* pose, T* residual) const {
-        const Eigen::Matrix<T, 2, 1> p = to_world(pose, source);
-        residual[0] = p.x() - target.x();
-        residual[1] = p.y() - target.y();
-        return true;
-    }
-};
-
-/// W (T p_s - mu_t) with W = sigma_min C^(-1/2): the Mahalanobis distance to the target's distribution,
-/// expressed in metres along its normal (so the loss scale keeps its metric meaning).
-struct PointToDistributionResidual {
-    Eigen::Vector2d source, target;
-    Eigen::Matrix2d whitening;
-    template <typename T>
-    bool operator()(const T* pose, T* residual) const {
-        const Eigen::Matrix<T, 2, 1> p = to_world(pose, source);
-        const T dx = p.x() - target.x(), dy = p.y() - target.y();
-        residual[0] = whitening(0, 0) * dx + whitening(0, 1) * dy;
-        residual[1] = whitening(1, 0) * dx + whitening(1, 1) * dy;
-        return true;
-    }
-};
+//
+// Every residual is e = A (R(theta) p_s + t - mu_t) with a constant A of one or two rows:
+//   point-to-line          A = n_t^T                     n_t . (T p_s - mu_t), the distance to the tangent line
+//   point-to-point (Eq. 4) A = I
+//   point-to-distribution  A = W = sigma_min C^(-1/2)    the Mahalanobis distance in metres along the normal
+// so the Jacobian is analytic: de/d(x, y) = A, de/dtheta = A R' p_s with R' p_s = (-s px - c py, c px - s py).
 
 Eigen::Matrix2d distribution_whitening(const Eigen::Matrix2d& covariance, double regularisation_m2) {
     Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig;
@@ -172,45 +170,91 @@ Eigen::Matrix2d distribution_whitening(const Eigen::Matrix2d& covariance, double
     return eig.eigenvectors() * scale.asDiagonal() * eig.eigenvectors().transpose();
 }
 
-ceres::CostFunction* make_cost(const Match& m, const RegistrationConfig& config) {
-    switch (config.cost) {
-        case CostType::PointToLine:
-            return new ceres::AutoDiffCostFunction<PointToLineResidual, 1, 3>(
-                new PointToLineResidual{m.source->mean, m.target->mean, m.target->normal});
-        case CostType::PointToPoint:
-            return new ceres::AutoDiffCostFunction<PointToPointResidual, 2, 3>(
-                new PointToPointResidual{m.source->mean, m.target->mean});
-        case CostType::PointToDistribution: {
-            const double regularisation = 0.25 * config.loss_scale_m * config.loss_scale_m;
-            return new ceres::AutoDiffCostFunction<PointToDistributionResidual, 2, 3>(
-                new PointToDistributionResidual{m.source->mean, m.target->mean,
-                                                distribution_whitening(m.target->covariance, regularisation)});
+/// One residual of a round, ready to evaluate.
+struct Term {
+    double source_x, source_y;  ///< body frame
+    double target_x, target_y;  ///< world frame
+    double a00, a01, a10, a11;  ///< A (second row unused when rows == 1)
+    double weight;              ///< alpha of Eq. 6
+};
+
+struct Terms {
+    int rows = 1;
+    std::vector<Term> terms;
+};
+
+Terms make_terms(const std::vector<Match>& matches, const RegistrationConfig& config) {
+    Terms out;
+    out.rows = config.cost == CostType::PointToLine ? 1 : 2;
+    out.terms.reserve(matches.size());
+    const double regularisation = 0.25 * config.loss_scale_m * config.loss_scale_m;
+    for (const Match& m : matches) {
+        Term t{m.source->mean.x(), m.source->mean.y(), m.target->mean.x(), m.target->mean.y(),
+               1.0, 0.0, 0.0, 1.0, m.weight};
+        if (config.cost == CostType::PointToLine) {
+            t.a00 = m.target->normal.x();
+            t.a01 = m.target->normal.y();
+            t.a10 = t.a11 = 0.0;
+        } else if (config.cost == CostType::PointToDistribution) {
+            const Eigen::Matrix2d W = distribution_whitening(m.target->covariance, regularisation);
+            t.a00 = W(0, 0);
+            t.a01 = W(0, 1);
+            t.a10 = W(1, 0);
+            t.a11 = W(1, 1);
         }
+        out.terms.push_back(t);
     }
-    return nullptr;
+    return out;
 }
+
+/// Robust loss rho of Eq. 5 on the squared residual s (Ceres convention: rho(s) ~ s near 0), scale a in metres:
+/// Cauchy b log(1 + s / b), Huber s or 2 sqrt(b s) - b, none s; b = a^2. Returns rho and sets rho'.
+struct Loss {
+    LossType type;
+    double b;
+    double operator()(double s, double& derivative) const {
+        switch (type) {
+            case LossType::Cauchy: {
+                const double sum = 1.0 + s / b;
+                derivative = 1.0 / sum;
+                return b * std::log(sum);
+            }
+            case LossType::Huber: {
+                if (s <= b) {
+                    derivative = 1.0;
+                    return s;
+                }
+                const double root = std::sqrt(s);
+                derivative = std::sqrt(b) / root;
+                return 2.0 * std::sqrt(b) * root - b;
+            }
+            case LossType::None: break;
+        }
+        derivative = 1.0;
+        return s;
+    }
+    /// rho'(s) alone (no logarithm).
+    double derivative(double s) const {
+        switch (type) {
+            case LossType::Cauchy: return 1.0 / (1.0 + s / b);
+            case LossType::Huber: return s <= b ? 1.0 : std::sqrt(b / s);
+            case LossType::None: break;
+        }
+        return 1.0;
+    }
+};
 
 /// Residual norm of a match at a pose, metres (the quantity the loss sees).
-double residual_norm(const Match& m, const RegistrationConfig& config, const double* pose) {
-    const std::unique_ptr<ceres::CostFunction> cost(make_cost(m, config));
-    double r[2] = {0.0, 0.0};
-    const double* parameters[] = {pose};
-    cost->Evaluate(parameters, r, nullptr);
-    return std::hypot(r[0], cost->num_residuals() > 1 ? r[1] : 0.0);
-}
-
-/// Robust loss rho of Eq. 5 on the squared residual (Ceres convention), scale in metres; nullptr = none.
-std::unique_ptr<ceres::LossFunction> make_loss(LossType type, double scale_m) {
-    switch (type) {
-        case LossType::Cauchy: return std::make_unique<ceres::CauchyLoss>(scale_m);
-        case LossType::Huber: return std::make_unique<ceres::HuberLoss>(scale_m);
-        case LossType::None: return nullptr;
-    }
-    return nullptr;
+double residual_norm(const Term& t, int rows, double c, double s, const double* pose) {
+    const double dx = c * t.source_x - s * t.source_y + pose[0] - t.target_x;
+    const double dy = s * t.source_x + c * t.source_y + pose[1] - t.target_y;
+    const double e0 = t.a00 * dx + t.a01 * dy;
+    const double e1 = rows > 1 ? t.a10 * dx + t.a11 * dy : 0.0;
+    return std::hypot(e0, e1);
 }
 
 // ---------------------------------------------------------------------------------------------------------------
-// One round: a Ceres problem over the pose with the round's matches
+// One round: Levenberg-Marquardt over the pose with the round's matches (3 parameters, analytic Jacobians)
 
 struct RoundResult {
     double cost = 0.0;
@@ -218,29 +262,110 @@ struct RoundResult {
     bool usable = false;
 };
 
-RoundResult solve_round(const std::vector<Match>& matches, const RegistrationConfig& config, double* pose) {
-    const std::unique_ptr<ceres::LossFunction> loss = make_loss(config.loss, config.loss_scale_m);
-    std::deque<ceres::ScaledLoss> scaled_losses;  // outlive the problem, which does not own them
-    ceres::Problem::Options problem_options;
-    problem_options.loss_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    problem_options.disable_all_safety_checks = true;
-    ceres::Problem problem(problem_options);  // owns the cost functions
-    for (const Match& m : matches) {
-        // alpha of Eq. 6 scales the robust loss of each residual.
-        scaled_losses.emplace_back(loss.get(), m.weight, ceres::DO_NOT_TAKE_OWNERSHIP);
-        problem.AddResidualBlock(make_cost(m, config), &scaled_losses.back(), pose);
+/// Robust cost 0.5 sum alpha rho(|e|^2) at `pose` (when `with_cost`, else 0) and the iteratively reweighted
+/// normal equations H = sum w J^T J, g = sum w J^T e with w = alpha rho'(|e|^2) (g is the cost's gradient).
+template <bool with_cost>
+double evaluate_round(const Terms& terms, const Loss& loss, const double* pose, Eigen::Matrix3d& H,
+                      Eigen::Vector3d& g) {
+    const double c = std::cos(pose[2]), s = std::sin(pose[2]);
+    double cost = 0.0;
+    double h00 = 0, h01 = 0, h02 = 0, h11 = 0, h12 = 0, h22 = 0, g0 = 0, g1 = 0, g2 = 0;
+    const bool two_rows = terms.rows > 1;
+    for (const Term& t : terms.terms) {
+        const double rx = c * t.source_x - s * t.source_y, ry = s * t.source_x + c * t.source_y;
+        const double dx = rx + pose[0] - t.target_x, dy = ry + pose[1] - t.target_y;
+        // J rows: (a00, a01, j02) and (a10, a11, j12), with d(R p_s)/dtheta = (-ry, rx).
+        const double e0 = t.a00 * dx + t.a01 * dy;
+        const double j02 = -t.a00 * ry + t.a01 * rx;
+        double sq = e0 * e0;
+        double e1 = 0.0, j12 = 0.0;
+        if (two_rows) {
+            e1 = t.a10 * dx + t.a11 * dy;
+            j12 = -t.a10 * ry + t.a11 * rx;
+            sq += e1 * e1;
+        }
+        double derivative = 1.0;
+        if constexpr (with_cost) {
+            cost += t.weight * loss(sq, derivative);
+        } else {
+            derivative = loss.derivative(sq);
+        }
+        const double w = t.weight * derivative;
+        h00 += w * t.a00 * t.a00;
+        h01 += w * t.a00 * t.a01;
+        h02 += w * t.a00 * j02;
+        h11 += w * t.a01 * t.a01;
+        h12 += w * t.a01 * j02;
+        h22 += w * j02 * j02;
+        g0 += w * t.a00 * e0;
+        g1 += w * t.a01 * e0;
+        g2 += w * j02 * e0;
+        if (two_rows) {
+            h00 += w * t.a10 * t.a10;
+            h01 += w * t.a10 * t.a11;
+            h02 += w * t.a10 * j12;
+            h11 += w * t.a11 * t.a11;
+            h12 += w * t.a11 * j12;
+            h22 += w * j12 * j12;
+            g0 += w * t.a10 * e1;
+            g1 += w * t.a11 * e1;
+            g2 += w * j12 * e1;
+        }
     }
-    ceres::Solver::Options options;
-    options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;  // 3 parameters: a 3 x 3 normal matrix
-    options.minimizer_type = ceres::TRUST_REGION;
-    options.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-    options.max_num_iterations = config.max_solver_iterations;
-    options.num_threads = 1;
-    options.logging_type = ceres::SILENT;
-    options.minimizer_progress_to_stdout = false;
-    ceres::Solver::Summary summary;
-    ceres::Solve(options, &problem, &summary);
-    return {summary.final_cost, static_cast<int>(summary.iterations.size()), summary.IsSolutionUsable()};
+    H << h00, h01, h02, h01, h11, h12, h02, h12, h22;
+    g << g0, g1, g2;
+    return 0.5 * cost;
+}
+
+/// Iteratively reweighted Gauss-Newton with Levenberg-Marquardt damping, at most max_solver_iterations
+/// iterations; its fixed point is the minimum of Eq. 5. A step larger than the "small" bound (0.5 m, 0.5 deg)
+/// is accepted only if it lowers the robust cost (else the damping grows); small steps are the reweighting
+/// iteration of a concave loss and lower the cost by construction, so the logarithms of the cost are only
+/// computed for large steps. Stops when the step is below 0.1 mm and 1e-6 rad or the gradient vanishes.
+RoundResult solve_round(const std::vector<Match>& matches, const RegistrationConfig& config, double* pose) {
+    const Terms terms = make_terms(matches, config);
+    const Loss loss{config.loss, config.loss_scale_m * config.loss_scale_m};
+    RoundResult result;
+    Eigen::Matrix3d H;
+    Eigen::Vector3d g;
+    evaluate_round<false>(terms, loss, pose, H, g);
+    double mu = 1e-6;  // damping relative to the diagonal of H
+    double cost = -1.0;  // robust cost at `pose`, computed when needed
+    const int max_iterations = std::max(config.max_solver_iterations, 1);
+    for (int iteration = 0; iteration < max_iterations; ++iteration) {
+        ++result.iterations;
+        if (!g.allFinite() || !H.allFinite()) return result;
+        if (g.cwiseAbs().maxCoeff() <= 1e-10) break;
+        Eigen::Matrix3d damped = H;
+        damped.diagonal() += mu * H.diagonal().cwiseMax(1e-12);
+        const Eigen::Vector3d step = -damped.ldlt().solve(g);
+        if (!step.allFinite()) return result;
+        const double candidate[3] = {pose[0] + step(0), pose[1] + step(1), pose[2] + step(2)};
+        const bool large = std::hypot(step(0), step(1)) > 0.5 || std::abs(step(2)) > deg_to_rad(0.5);
+        Eigen::Matrix3d H_new;
+        Eigen::Vector3d g_new;
+        if (large) {
+            if (cost < 0.0) cost = evaluate_round<true>(terms, loss, pose, H_new, g_new);
+            const double cost_new = evaluate_round<true>(terms, loss, candidate, H_new, g_new);
+            if (!(std::isfinite(cost_new) && cost_new <= cost)) {
+                mu = std::max(mu, 1e-4) * 10.0;
+                if (mu > 1e12) break;
+                continue;
+            }
+            cost = cost_new;
+        } else {
+            evaluate_round<false>(terms, loss, candidate, H_new, g_new);
+            cost = -1.0;
+        }
+        std::copy(candidate, candidate + 3, pose);
+        H = H_new;
+        g = g_new;
+        mu = std::max(mu / 10.0, 1e-6);
+        if (std::hypot(step(0), step(1)) < 1e-4 && std::abs(step(2)) < 1e-6) break;
+    }
+    result.cost = evaluate_round<true>(terms, loss, pose, H, g);
+    result.usable = std::isfinite(result.cost);
+    return result;
 }
 
 // ---------------------------------------------------------------------------------------------------------------
@@ -269,8 +394,10 @@ void fill_information(const std::vector<Match>& matches, const Pose2& T_world_bo
 
 double inlier_fraction(const std::vector<Match>& matches, const RegistrationConfig& config, const double* pose) {
     if (matches.empty()) return 0.0;
+    const Terms terms = make_terms(matches, config);
+    const double c = std::cos(pose[2]), s = std::sin(pose[2]);
     int inliers = 0;
-    for (const Match& m : matches) inliers += residual_norm(m, config, pose) < config.loss_scale_m ? 1 : 0;
+    for (const Term& t : terms.terms) inliers += residual_norm(t, terms.rows, c, s, pose) < config.loss_scale_m ? 1 : 0;
     return static_cast<double>(inliers) / static_cast<double>(matches.size());
 }
 

@@ -1,5 +1,6 @@
 #pragma once
-// Scan-to-submap registration of oriented surface points (paper Eqs. 4-6, CFEAR) with Ceres over (x, y, theta).
+// Scan-to-submap registration of oriented surface points (paper Eqs. 4-6, CFEAR) over (x, y, theta) by
+// Levenberg-Marquardt with analytic Jacobians (3 parameters: a 3 x 3 normal matrix per iteration).
 //
 // The source is the current scan's surface points in its body frame; the target is the submap, the surface
 // points of the last keyframes in the world frame. Each round associates every source point with its nearest
@@ -34,11 +35,18 @@ public:
     const std::vector<SurfacePoint>& points() const { return points_; }
 
 private:
-    std::int64_t key_of(std::int32_t ix, std::int32_t iy) const;
-    std::vector<SurfacePoint> points_;  ///< sorted by cell
+    /// Position and normal of one point, packed for the query loop (same order as points_).
+    struct Packed {
+        double x, y, normal_x, normal_y;
+    };
+    std::vector<SurfacePoint> points_;  ///< sorted by cell: column (x) major, then row (y), both ascending
+    std::vector<Packed> packed_;
     double cell_size_;
-    std::vector<std::int64_t> keys_;    ///< occupied cells, ascending
-    std::vector<std::size_t> begin_;    ///< keys_[i] covers points_[begin_[i] .. begin_[i + 1])
+    // Dense grid over the bounding box of the points: cell (ix, iy) is column ix - min_x_, row iy - min_y_ and
+    // covers points_[cell_begin_[c] .. cell_begin_[c + 1]) with c = (ix - min_x_) * rows_ + (iy - min_y_), so
+    // the cells of one column are one contiguous range of points.
+    std::int32_t min_x_ = 0, min_y_ = 0, columns_ = 0, rows_ = 0;
+    std::vector<std::uint32_t> cell_begin_;
 };
 
 /// The sliding window of the last keyframes (bounded FIFO).

@@ -20,7 +20,9 @@ double PolarGeometry::azimuth_of(int spoke) const {
 
 int PolarGeometry::spoke_of(double azimuth_rad) const {
     const double u = wrap_0_2pi((azimuth_rad - azimuth_offset_rad) * direction) / kTwoPi * spokes;
-    int s = static_cast<int>(std::lround(u));
+    // Round half up with a margin far above floating-point noise, so that azimuths exactly between two spokes
+    // (e.g. the bin centres of AzimuthTimes when bins == spokes) map one to one instead of by rounding noise.
+    const int s = static_cast<int>(std::floor(u + 0.5 + 1e-6));
     return s % spokes;
 }
 

@@ -1,0 +1,87 @@
+// The command line: exit status 0 / 1 / 2 and one-line messages naming what is wrong.
+#include <doctest/doctest.h>
+#include <fmt/format.h>
+#include <sys/wait.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+#include "test_support.hpp"
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct Result {
+    int status = -1;
+    std::string output;
+};
+
+Result run(const std::string& args) {
+    const std::string binary = std::string(LODESTAR_BINARY_DIR) + "/bin/lodestar";
+    Result r;
+    FILE* pipe = ::popen((binary + " " + args + " 2>&1").c_str(), "r");
+    REQUIRE(pipe != nullptr);
+    char buffer[4096];
+    while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
+    const int raw = ::pclose(pipe);
+    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
+    return r;
+}
+
+}  // namespace
+
+TEST_CASE("usage errors exit with 2") {
+    CHECK(run("").status == 2);
+    CHECK(run("frobnicate").status == 2);
+    CHECK(run("run").status == 2);  // INPUT and --output missing
+    const Result bad_features = run("run /nonexistent --output /tmp/x --features sideways");
+    CHECK(bad_features.status == 2);
+    CHECK(bad_features.output.find("sideways") != std::string::npos);
+    CHECK(run("run /nonexistent --output /tmp/x --lodestar maybe").status == 2);
+}
+
+TEST_CASE("bad input exits with 1 and names it") {
+    lodestar::test::ScratchDir dir("cli-bad");
+    const Result missing = run(fmt::format("run {}/nope --output {}/out --quiet", dir.path.string(), dir.path.string()));
+    CHECK(missing.status == 1);
+    CHECK(missing.output.find("nope") != std::string::npos);
+
+    // A sequence whose timestamp file is malformed on line 2.
+    const fs::path seq = dir.path / "seq";
+    fs::create_directories(seq / "radar" / "images");
+    std::ofstream(seq / "radar" / "timestamp.txt") << "1700000000.000000\t000000\nnot a line\n";
+    std::ofstream(seq / "radar" / "meta.yaml") << "resolution: 2.71\ncenter: [511.5, 511.5]\norientation: head-up\n"
+                                                  "contour_rcs: high\n";
+    const Result malformed = run(fmt::format("run {} --output {}/out2 --quiet", seq.string(), dir.path.string()));
+    CHECK(malformed.status == 1);
+    CHECK(malformed.output.find("timestamp.txt") != std::string::npos);
+}
+
+TEST_CASE("simulate, run and eval end to end on a short voyage") {
+    lodestar::test::ScratchDir dir("cli-e2e");
+    const std::string seq = (dir.path / "seq").string();
+    const std::string out = (dir.path / "out").string();
+    REQUIRE(run(fmt::format("simulate --scenario curved-outport --frames 25 --size 512 --resolution 5.42 "
+                            "--output {} --quiet",
+                            seq))
+                .status == 0);
+    const Result r = run(fmt::format("run {} --output {} --quiet", seq, out));
+    CHECK(r.status == 0);
+    CHECK(r.output.find("APE") != std::string::npos);
+    const Result e = run(fmt::format("eval --estimate {}/trajectory.tum --groundtruth {}/groundtruth.tum --json "
+                                     "{}/eval.json --plot {}/eval.png",
+                                     out, seq, out, out));
+    CHECK(e.status == 0);
+    CHECK(fs::exists(fs::path(out) / "eval.json"));
+    CHECK(fs::exists(fs::path(out) / "eval.png"));
+    // KITTI estimate with its times file gives the same figures as the TUM one.
+    const Result k = run(fmt::format("eval --estimate {}/trajectory.kitti --estimate-times {}/trajectory.times.txt "
+                                     "--groundtruth {}/groundtruth.tum",
+                                     out, out, seq));
+    CHECK(k.status == 0);
+    const auto ape_line = [](const std::string& text) { return text.substr(text.find("APE")); };
+    CHECK(ape_line(k.output).substr(0, 60) == ape_line(e.output).substr(0, 60));
+}
