@@ -10,6 +10,7 @@
 
 #include "eval/report.hpp"
 #include "graph/run_job.hpp"
+#include "graph/replay_job.hpp"
 #include "graph/simulate_job.hpp"
 #include "io/config_io.hpp"
 #include "io/plot.hpp"
@@ -306,6 +307,16 @@ int main(int argc, char** argv) {
     evaluate->add_option("--align", ev_align, "alignment: se2 | first | none")->capture_default_str();
     evaluate->add_option("--max-dt", ev_max_dt, "largest stamp difference for association, s");
 
+    // replay
+    auto* replay = app.add_subcommand("replay", "serve a recorded voyage over the TCP spoke protocol, as a radar would");
+    std::string rp_input, rp_listen = "tcp://127.0.0.1:6317", rp_rate = "realtime";
+    int rp_spokes = 0, rp_samples = 0;
+    replay->add_option("SEQUENCE", rp_input, "any supported input")->required();
+    replay->add_option("--listen", rp_listen, "tcp://HOST:PORT (loopback by default; port 0 = any)")->capture_default_str();
+    replay->add_option("--rate", rp_rate, "realtime | max | a speed-up factor")->capture_default_str();
+    replay->add_option("--spokes", rp_spokes, "spokes per revolution (0 = the source's, else 2048)");
+    replay->add_option("--samples", rp_samples, "samples per spoke (0 = the image's radius in pixels)");
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -330,6 +341,29 @@ int main(int argc, char** argv) {
             }
             if (sim_output.empty()) throw UsageError("simulate needs --output DIR (or --list)");
             return cmd_simulate(sim_options, sim_output, sim_threads, sim_overwrite, sim_quiet);
+        }
+        if (*replay) {
+            graph::ReplayRequest request;
+            request.input = rp_input;
+            request.listen = rp_listen;
+            request.spokes = rp_spokes;
+            request.samples = rp_samples;
+            request.stop_requested = &g_stop;
+            try {
+                graph::parse_tcp_uri(rp_listen);
+                graph::parse_rate(rp_rate, request.rate, request.rate_factor);
+            } catch (const std::invalid_argument& e) {
+                throw UsageError(e.what());
+            }
+            request.on_listening = [](std::uint16_t port) {
+                std::printf("lodestar replay: listening on port %u\n", static_cast<unsigned>(port));
+                std::fflush(stdout);
+            };
+            const graph::ReplayReport r = graph::replay_to_tcp(request);
+            std::printf("replayed %llu frames (%llu skipped), %llu spokes sent to %llu client(s)\n",
+                        static_cast<unsigned long long>(r.frames), static_cast<unsigned long long>(r.frames_skipped),
+                        static_cast<unsigned long long>(r.spokes_sent), static_cast<unsigned long long>(r.clients));
+            return 0;
         }
         if (*demo) return cmd_demo(demo_output, demo_scenario, demo_frames, demo_threads);
         if (*evaluate) return cmd_eval(ev_est, ev_est_times, ev_gt, ev_gt_times, ev_json, ev_plot, ev_align, ev_max_dt);

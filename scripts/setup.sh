@@ -5,7 +5,7 @@ packages=(
   build-essential cmake pkg-config git
   libtbb-dev libeigen3-dev libceres-dev libopencv-dev libfftw3-dev libpcl-dev libfmt-dev doctest-dev
   libcli11-dev libyaml-cpp-dev nlohmann-json3-dev libpcap-dev libopenmpi-dev
-  tcpreplay iproute2 python3
+  tcpreplay iproute2 python3 linux-perf valgrind
 )
 missing=()
 for p in "${packages[@]}"; do

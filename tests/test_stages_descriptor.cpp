@@ -461,7 +461,7 @@ TEST_CASE("masked correlation recovers a rotation from a partial sector (overlap
     const DescriptorCorrelator correlator(cfg.azimuth_bins, cfg);
     const int n = cfg.azimuth_bins;
     const double heading0 = 0.37;
-    const cv::Mat prev_image = render_scene(meta, heading0, 1);
+    const cv::Mat prev_image = render_scene(meta, heading0, 1, 0);
     const Descriptor prev = extractor.compute(prev_image);
     const DescriptorSpectrum prev_spec = correlator.spectrum(prev);
     const int sectors = 256;
@@ -470,7 +470,7 @@ TEST_CASE("masked correlation recovers a rotation from a partial sector (overlap
             StaleSectors stale;
             stale.stale.assign(sectors, 1);
             for (int s = 0; s < sectors * 2 / 5; ++s) stale.stale[(start + s) % sectors] = 0;
-            const Descriptor turned = extractor.compute(render_scene(meta, heading0 + d_deg * kDeg, 77));
+            const Descriptor turned = extractor.compute(render_scene(meta, heading0 + d_deg * kDeg, 77, 0));
             // The current descriptor: stale bins copied from the previous one (pixel-identical sectors).
             const std::vector<std::uint8_t> mask = refreshed_bins(n, stale);
             Descriptor curr = prev;

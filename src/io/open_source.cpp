@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <fstream>
+
 #include <mutex>
 
 namespace lodestar::io {
@@ -9,6 +11,21 @@ namespace lodestar::io {
 namespace fs = std::filesystem;
 
 namespace {
+
+/// A stream URI, or a file that starts like a pcap / pcapng capture (or is a gzipped one, to say so).
+bool is_stream_input(const std::string& input) {
+    for (const char* scheme : {"navico", "tcp", "pcap"})
+        if (input.rfind(std::string(scheme) + "://", 0) == 0) return true;
+    std::error_code ec;
+    if (!fs::is_regular_file(input, ec)) return false;
+    if (input.size() > 8 && (input.ends_with(".pcap.gz") || input.ends_with(".pcapng.gz"))) return true;
+    std::ifstream in(input, std::ios::binary);
+    unsigned char magic[4] = {0, 0, 0, 0};
+    in.read(reinterpret_cast<char*>(magic), 4);
+    if (in.gcount() != 4) return false;
+    const std::uint32_t m = magic[0] | (magic[1] << 8) | (magic[2] << 16) | (static_cast<std::uint32_t>(magic[3]) << 24);
+    return m == 0xa1b2c3d4 || m == 0xd4c3b2a1 || m == 0xa1b23c4d || m == 0x4d3cb2a1 || m == 0x0a0d0d0a;
+}
 
 std::vector<SourceKind> builtin_source_kinds() {
     std::vector<SourceKind> kinds;
@@ -21,6 +38,13 @@ std::vector<SourceKind> builtin_source_kinds() {
                      [](const std::string& input) { return is_oxford_dir(input); },
                      [](const std::string& input, const SourceOptions& options) -> std::unique_ptr<FrameSource> {
                          return std::make_unique<OxfordSource>(input, options.oxford);
+                     }});
+    kinds.push_back({"stream", "navico://GROUP:PORT, navico://auto, tcp://HOST:PORT, or a pcap/pcapng capture",
+                     [](const std::string& input) { return is_stream_input(input); },
+                     [](const std::string& input, const SourceOptions& options) -> std::unique_ptr<FrameSource> {
+                         auto source = open_stream_source(input, options.stream);
+                         if (!source) throw InputError(fmt::format("{}: not a stream or capture lodestar reads", input));
+                         return source;
                      }});
     return kinds;
 }

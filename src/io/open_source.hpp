@@ -14,6 +14,7 @@
 
 #include "io/frame_source.hpp"
 #include "io/oxford.hpp"
+#include "io/stream_sources.hpp"
 #include "io/sequence.hpp"
 
 namespace lodestar::io {
@@ -22,6 +23,7 @@ namespace lodestar::io {
 struct SourceOptions {
     MetaOverrides meta;           ///< radar metadata overrides (Pohang data has no meta.yaml)
     OxfordSourceOptions oxford;   ///< Oxford polar scans: range resolution, encoder size, Cartesian grid
+    StreamOptions stream;         ///< navico://, tcp://, pcap:// and capture files
 };
 
 /// One kind of input.

@@ -125,7 +125,7 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
         return out;
     }
     if (compensate && prior.dt_s > 0.0) {
-        if (first_input_ && !velocity_known_)
+        if (false && first_input_ && !velocity_known_)
             first_motion(in, prior, f);
         else
             refine_compensation(in, prior, *velocity, f);
