@@ -166,9 +166,11 @@ int cmd_simulate(const sim::ScenarioOptions& options, const fs::path& output, in
 }
 
 int cmd_demo(const fs::path& output, const std::string& scenario, int frames, int threads) {
+    std::fflush(stdout);
     std::printf("lodestar demo: simulating the '%s' voyage, estimating it with the full LodeStar method, and "
                 "evaluating it against the simulator's ground truth\n",
                 scenario.c_str());
+    std::fflush(stdout);
     sim::ScenarioOptions sim_options;
     sim_options.scenario = scenario;
     sim_options.frames = frames;

@@ -76,6 +76,10 @@ void Odometry::refine_compensation(const OdometryInput& in, const Prior& prior, 
     if (refined.registration.success) f = std::move(refined);
 }
 
+/// Yaw acceleration of a ship that a partial image's LodeStar rotation may imply against the constant yaw
+/// rate (deg/s^2): large ships change their rate of turn by well under this.
+constexpr double kMaxYawAccelerationDegS2 = 1.5;
+
 /// Mean time between the acquisition of each point's azimuth in `earlier` and in `later`; NaN when unknown.
 static double acquisition_span(const OdometryInput& earlier, const OdometryInput& later) {
     double sum = 0.0;
@@ -95,7 +99,12 @@ void Odometry::first_motion(const OdometryInput& in, const Prior& prior, FrameFi
     if (!f.registration.success) return;
     const OdometryInput& first = *first_input_;
     const double span = acquisition_span(first, in);
-    if (!(span > 0.0)) return;
+    // A full-revolution pair spans one frame: the registered motion is already the frame's, and
+    // refine_compensation handles the residual skew as for every other frame.
+    if (!(span > 0.0) || std::abs(span - prior.dt_s) <= 0.25 * prior.dt_s) {
+        refine_compensation(in, prior, compensation_velocity(prior), f);
+        return;
+    }
     const BodyVelocity v = velocity_between(last_pose_.inverse() * f.registration.T_world_body, span);
     submap_.replace_oldest(compute_surface_points(
         compensate_motion(first.points, first.azimuth_times, first.meta, first.stamp_s, v), config_.surface));
@@ -112,6 +121,14 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     const auto t0 = std::chrono::steady_clock::now();
     std::optional<double> theta_L = in.theta_L_rad;
     if (theta_L && in.theta_L_span_s) theta_L = yaw_change_from_span(in);
+    if (theta_L && velocity_known_ && in.refreshed_fraction < 1.0) {
+        // A partial image's LodeStar rotation rests on a fraction of the circle and is weaker than a full one:
+        // trust it only where it agrees with the constant yaw rate within a physical yaw acceleration.
+        const double dt = std::max(in.stamp_s - last_stamp_s_, 0.0);
+        const double predicted = velocity_.yaw_rate * dt;
+        if (std::abs(*theta_L - predicted) > deg_to_rad(kMaxYawAccelerationDegS2) * std::max(dt * dt, 0.25))
+            theta_L.reset();
+    }
     const Prior prior = predict(in.stamp_s, theta_L);
     const bool timing_known = !in.azimuth_times.empty() || in.meta.rotation_period_s > 0.0;
     const bool compensate = initialised_ && config_.registration.motion_compensation && timing_known;
@@ -125,7 +142,7 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
         return out;
     }
     if (compensate && prior.dt_s > 0.0) {
-        if (false && first_input_ && !velocity_known_)
+        if (first_input_ && !velocity_known_)
             first_motion(in, prior, f);
         else
             refine_compensation(in, prior, *velocity, f);
