@@ -145,7 +145,7 @@ int main(int argc, char** argv) {
                    frames ? double(total_surface) / frames : 0.0);
         fmt::print("{:<36} {:>7} {:>10} {:>10} {:>10}   (thread CPU time per frame)\n", "stage", "frames", "median_ms",
                    "p99_ms", "mean_ms");
-        nlohmann::json out;
+        nlohmann::ordered_json out;
         out["sequence"] = dir;
         out["frames"] = frames;
         out["image_size_px"] = meta.image_size_px;

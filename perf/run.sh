@@ -45,8 +45,10 @@ json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print(eval
 for seq in s1024 s2048; do
     for t in 1 2; do
         echo "run $seq threads $t"
-        "$BIN/bench_decode" "$DATA/$seq" --threads "$t" --repeat 2 --json "$OUT/decode_${seq}_t$t.json" >/dev/null
-        "$L" run "$DATA/$seq" --output "$OUT/run_${seq}_t$t" --threads "$t" --quiet >"$OUT/run_${seq}_t$t.log" 2>&1
+        /usr/bin/time -f "%U %S %M" -o "$OUT/decode_${seq}_t$t.time" \
+            "$BIN/bench_decode" "$DATA/$seq" --threads "$t" --repeat 2 --json "$OUT/decode_${seq}_t$t.json" >/dev/null
+        /usr/bin/time -f "%U %S %M" -o "$OUT/run_${seq}_t$t.time" \
+            "$L" run "$DATA/$seq" --output "$OUT/run_${seq}_t$t" --threads "$t" --quiet >"$OUT/run_${seq}_t$t.log" 2>&1
     done
 done
 echo "stages"
@@ -86,6 +88,22 @@ lines.append("")
 for px in (1024, 2048):
     (d1, r1), (d2, r2) = fps[(px, 1)], fps[(px, 2)]
     lines.append(f"- {px} px, 1 -> 2 threads: pipeline x{r2 / r1:.2f}, decode-only x{d2 / d1:.2f}.")
+lines.append("")
+# CPU time per frame (user + sys from /usr/bin/time): independent of how many cores the other users left us.
+# bench_decode reads the sequence 3 times (warm-up + 2 passes).
+def cpu(name):
+    u, s_, _ = open(os.path.join(out, name)).read().split()[-3:]
+    return float(u) + float(s_)
+lines.append("CPU time per frame (user + sys of the whole process, /usr/bin/time), and what it implies on 2 free cores:")
+lines.append("")
+lines.append("| image | decode only (ms CPU/frame) | `lodestar run` (ms CPU/frame) | serial stage (bench_stages mean, ms) | decode bound, 2 cores (frames/s) | pipeline bound, 2 cores (frames/s) |")
+lines.append("|---|---|---|---|---|---|")
+for seq, px, n in (("s1024", 1024, int(n1024)), ("s2048", 2048, int(n2048))):
+    dec = 1e3 * cpu(f"decode_{seq}_t2.time") / (3 * n)
+    run = 1e3 * cpu(f"run_{seq}_t2.time") / n
+    st = load(f"stages_{seq}.json")["stages"]
+    serial = st["odometry (surface + registration)"]["mean_ms"] + st["correlation"]["mean_ms"]
+    lines.append(f"| {px} px | {dec:.2f} | {run:.2f} | {serial:.2f} | {2e3 / dec:.0f} | {min(2e3 / run, 1e3 / serial):.0f} |")
 lines.append("")
 lines.append("Per-stage wall-clock times inside `lodestar run` at 2 threads (summary.json, ms; contended by the other stages):")
 lines.append("")

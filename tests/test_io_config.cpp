@@ -12,6 +12,8 @@
 #include "io/config_io.hpp"
 #include "test_support.hpp"
 
+using lodestar::test::error_of;
+
 using namespace lodestar;
 using namespace lodestar::io;
 namespace fs = std::filesystem;
@@ -79,15 +81,6 @@ Config mutated(Config c) {
             v = v == LossType::Huber ? LossType::None : LossType::Huber;
     });
     return c;
-}
-
-std::string error_of(const std::function<void()>& fn) {
-    try {
-        fn();
-    } catch (const std::exception& e) {
-        return e.what();
-    }
-    return "";
 }
 
 std::size_t fields_in(const std::string& section) {

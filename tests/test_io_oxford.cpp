@@ -11,6 +11,8 @@
 #include "model/pose.hpp"
 #include "test_support.hpp"
 
+using lodestar::test::error_of;
+
 using namespace lodestar;
 using namespace lodestar::io;
 namespace fs = std::filesystem;
@@ -45,15 +47,6 @@ void make_synthetic_dir(const fs::path& dir, const std::vector<std::int64_t>& st
         cv::imwrite((dir / "radar" / fmt::format("{}.png", s)).string(), synthetic_scan(s, spokes, bins));
         ts << s << " 1\n";
     }
-}
-
-std::string error_of(const std::function<void()>& fn) {
-    try {
-        fn();
-    } catch (const std::exception& e) {
-        return e.what();
-    }
-    return "";
 }
 
 }  // namespace

@@ -13,6 +13,8 @@
 #include "io/trajectory_io.hpp"
 #include "test_support.hpp"
 
+using lodestar::test::error_of;
+
 using namespace lodestar;
 using namespace lodestar::io;
 namespace fs = std::filesystem;
@@ -57,15 +59,6 @@ void make_raw_sequence(const fs::path& dir, int n, int size, const std::string& 
 
 const std::string kGoodMeta = "resolution: 0.5\ncenter: [31.5, 31.5]\norientation: head-up\ncontour_rcs: high\n";
 const std::string kGoodStamps = "1625206052.228731\t000000\n1625206052.478731\t000001\n1625206052.728731\t000002\n";
-
-std::string error_of(const std::function<void()>& fn) {
-    try {
-        fn();
-    } catch (const std::exception& e) {
-        return e.what();
-    }
-    return "";
-}
 
 std::vector<SourceFrame> read_all(FrameSource& source) {
     std::vector<SourceFrame> frames;

@@ -8,6 +8,8 @@
 #include "io/trajectory_io.hpp"
 #include "test_support.hpp"
 
+using lodestar::test::error_of;
+
 using namespace lodestar;
 using namespace lodestar::io;
 namespace fs = std::filesystem;
@@ -25,15 +27,6 @@ Trajectory wiggly_trajectory(int n) {
 }
 
 void write_text(const fs::path& p, const std::string& text) { std::ofstream(p, std::ios::binary) << text; }
-
-std::string error_of(const std::function<void()>& fn) {
-    try {
-        fn();
-    } catch (const std::exception& e) {
-        return e.what();
-    }
-    return "";
-}
 
 void check_same(const Trajectory& a, const Trajectory& b, double tol_m) {
     REQUIRE(a.size() == b.size());

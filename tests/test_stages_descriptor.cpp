@@ -465,8 +465,10 @@ TEST_CASE("masked correlation recovers a rotation from a partial sector (overlap
     const Descriptor prev = extractor.compute(prev_image);
     const DescriptorSpectrum prev_spec = correlator.spectrum(prev);
     const int sectors = 256;
+    double plain_error = 0.0, masked_error = 0.0;
     for (double d_deg : {-9.3, -4.0, 2.5, 7.7}) {
-        for (int start : {0, 70, 180}) {
+        // Refreshed sectors that hold islands or coast (the south-east quarter of the scene is open sea).
+        for (int start : {0, 20, 40}) {
             StaleSectors stale;
             stale.stale.assign(sectors, 1);
             for (int s = 0; s < sectors * 2 / 5; ++s) stale.stale[(start + s) % sectors] = 0;
@@ -485,12 +487,16 @@ TEST_CASE("masked correlation recovers a rotation from a partial sector (overlap
             CHECK(std::abs(refreshed - n * 2 / 5) <= n / sectors + 1);
             // The plain correlation is pulled toward 0 by the stale 60 %.
             const RotationEstimate plain = correlator.correlate(prev_spec, correlator.spectrum(curr));
-            CHECK(std::abs(plain.theta_rad / kDeg) < 0.5 * std::abs(d_deg));
+            plain_error += std::abs(plain.theta_rad / kDeg - d_deg);
             const RotationEstimate masked = correlator.correlate(prev_spec, correlator.masked_spectrum(curr, mask));
             CHECK(masked.valid);
-            CHECK(std::abs(masked.theta_rad / kDeg - d_deg) < 0.1);
+            const double error = std::abs(masked.theta_rad / kDeg - d_deg);
+            masked_error += error;
+            CHECK(error < 0.1);
         }
     }
+    MESSAGE("partial sector: summed error plain " << plain_error << " deg, masked " << masked_error << " deg");
+    CHECK(masked_error * 10.0 < plain_error);
 }
 
 TEST_CASE("masked spectrum: all-ones mask equals the plain spectrum, too few bins give nothing") {

@@ -75,7 +75,7 @@ TEST_CASE("surface points are made on both sides of the bow-stern line") {
     PointCloud cloud;
     std::mt19937 rng(3);
     std::normal_distribution<double> thickness(0.0, 0.3);
-    for (double y = -40.0; y <= 40.0; y += 0.25) {
+    for (double y = -40.0; y < 40.0; y += 0.25) {
         RadarPoint p;
         p.position_m = {100.0 + thickness(rng), y};
         p.intensity = 200;

@@ -1,7 +1,9 @@
 #pragma once
 // Helpers shared by the tests: where the real data sets are, and scratch directories.
 #include <cstdlib>
+#include <exception>
 #include <filesystem>
+#include <functional>
 #include <random>
 #include <string>
 
@@ -11,6 +13,16 @@ namespace lodestar::test {
 inline std::filesystem::path data_dir() {
     if (const char* env = std::getenv("LODESTAR_DATA_DIR")) return env;
     return LODESTAR_DEFAULT_DATA_DIR;
+}
+
+/// The message of the exception `fn` throws, or "" when it throws none.
+inline std::string error_of(const std::function<void()>& fn) {
+    try {
+        fn();
+    } catch (const std::exception& e) {
+        return e.what();
+    }
+    return "";
 }
 
 /// A fresh, empty scratch directory under the build tree, removed when the object dies.
