@@ -300,3 +300,103 @@ TEST_CASE("bounded submap and description") {
     CHECK(d.find("Eq. 6") != std::string::npos);
     CHECK_THROWS_AS(Odometry(preset_config("simulator")), std::invalid_argument);  // not resolved
 }
+
+namespace {
+
+/// Per-azimuth acquisition times of an image published at `stamp` by an antenna turning clockwise continuously
+/// (azimuth -2 pi t / T): the latest time <= stamp at which each of `bins` azimuths was swept.
+AzimuthTimes continuous_sweep_times(double stamp, int bins = 2048) {
+    AzimuthTimes times;
+    times.time_s.resize(static_cast<std::size_t>(bins));
+    const double two_pi = 2.0 * std::numbers::pi;
+    for (int i = 0; i < bins; ++i) {
+        const double azimuth = two_pi * (i + 0.5) / bins;
+        // -2 pi t / T = azimuth (mod 2 pi)  <=>  t = -azimuth T / (2 pi) + k T.
+        const double t0 = -azimuth * kPeriod / two_pi;
+        times.time_s[static_cast<std::size_t>(i)] = t0 + std::floor((stamp - t0) / kPeriod) * kPeriod;
+    }
+    return times;
+}
+
+/// A scan of the world with every point at its own acquisition time (from `times`); points acquired at or
+/// before `refreshed_after` are dropped (the stale sectors of an overlapping publication).
+PointCloud partial_scan(const test::SyntheticWorld& world, const TrueTrajectory& trajectory, double stamp,
+                        const AzimuthTimes& times, double refreshed_after, std::mt19937& rng) {
+    const Pose2 T_world_stamp = trajectory.at(stamp);
+    PointCloud out;
+    for (RadarPoint p : test::scan_world(world, T_world_stamp, rng)) {
+        const Eigen::Vector2d p_world = T_world_stamp * p.position_m;
+        Eigen::Vector2d p_body = p.position_m;
+        double t = stamp;
+        for (int iteration = 0; iteration < 3; ++iteration) {
+            t = times.at(std::atan2(p_body.y(), p_body.x()));
+            p_body = trajectory.at(t).inverse() * p_world;
+        }
+        if (t <= refreshed_after) continue;
+        double azimuth = std::atan2(p_body.y(), p_body.x());
+        if (azimuth < 0) azimuth += 2.0 * std::numbers::pi;
+        p.position_m = p_body;
+        p.azimuth_rad = static_cast<float>(azimuth);
+        p.range_m = static_cast<float>(p_body.norm());
+        out.push_back(p);
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("partial scans of an overlapping publication (1 s images, 2.5 s revolution)") {
+    const auto world = test::marine_world();
+    const TrueTrajectory trajectory(
+        [](double t) { return BodyVelocity{3.2, 0.0, deg_to_rad(4.0) * std::sin(t / 6.0)}; }, 60.0, {-200.0, 0.0, 0.0});
+    const int frames = 36;
+    // full_keyframes: refreshed_fraction left at 1, so that keyframes hold one partial scan only.
+    // span_theta: theta_L given as the true rotation over the acquisition span one revolution back.
+    auto run_partial = [&](bool full_keyframes, bool span_theta) {
+        Odometry odometry(odometry_config(true));
+        std::mt19937 rng(5);
+        const double t_start = 3.0;
+        const Pose2 T_world0 = trajectory.at(t_start);
+        double max_error = 0.0, max_yaw_error = 0.0;
+        int failed = 0;
+        for (int i = 0; i < frames; ++i) {
+            const double stamp = t_start + i;
+            OdometryInput in;
+            in.seq = static_cast<std::uint64_t>(i);
+            in.stamp_s = stamp;
+            in.meta.rotation_period_s = kPeriod;
+            in.azimuth_times = continuous_sweep_times(stamp);
+            in.points = partial_scan(world, trajectory, stamp, in.azimuth_times, i == 0 ? -1e9 : stamp - 1.0, rng);
+            if (i > 0) in.refreshed_fraction = full_keyframes ? 1.0 : 1.0 / kPeriod;
+            if (span_theta && i > 0) {
+                // Refreshed azimuths were acquired over (stamp - 1, stamp], last before one revolution earlier.
+                const double to = stamp - 0.5, from = to - kPeriod;
+                in.theta_L_rad = wrap_angle(trajectory.at(to).yaw - trajectory.at(from).yaw);
+                in.theta_L_span_s = std::make_pair(from, to);
+            }
+            const OdometryOutput out = odometry.process(in);
+            const Pose2 truth = T_world0.inverse() * trajectory.at(stamp);
+            max_error = std::max(max_error, std::hypot(out.T_world_body.x - truth.x, out.T_world_body.y - truth.y));
+            max_yaw_error = std::max(max_yaw_error, std::abs(rad_to_deg(wrap_angle(out.T_world_body.yaw - truth.yaw))));
+            failed += out.status == OdometryOutput::Status::Failed ? 1 : 0;
+        }
+        return std::make_tuple(max_error, max_yaw_error, failed);
+    };
+    const auto [err, yaw_err, failed] = run_partial(false, false);
+    const auto [err_single, yaw_err_single, failed_single] = run_partial(true, false);
+    const auto [err_span, yaw_err_span, failed_span] = run_partial(false, true);
+    MESSAGE("partial scans, revolution keyframes: max " << err << " m " << yaw_err << " deg, failed " << failed);
+    MESSAGE("partial scans, single-scan keyframes: max " << err_single << " m " << yaw_err_single << " deg, failed "
+                                                         << failed_single);
+    MESSAGE("partial scans, LodeStar over the span: max " << err_span << " m " << yaw_err_span << " deg, failed "
+                                                          << failed_span);
+    // Keyframes completed to a revolution keep the partial scans registered; single-scan keyframes do worse.
+    CHECK(failed == 0);
+    CHECK(err < 4.0);
+    CHECK(err < err_single);
+    CHECK(yaw_err < 1.0);
+    // The LodeStar rotation over the span, anchored on the yaw history, keeps the yaw as well.
+    CHECK(failed_span == 0);
+    CHECK(err_span < 5.0);
+    CHECK(yaw_err_span < 1.0);
+}

@@ -168,19 +168,15 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     if (out.status != OdometryOutput::Status::Failed && partial) {
         RecentScan scan;
         scan.fraction = std::max(in.refreshed_fraction, 0.0);
-        scan.points_body = f.points;
-        scan.stamp_s = in.stamp_s;
+        scan.points_world = f.points;
+        for (RadarPoint& p : scan.points_world) p.position_m = out.T_world_body * p.position_m;
         remember(std::move(scan));
     } else if (!partial) {
         recent_.clear();
     }
     if (out.keyframe) {
         if (partial && !recent_.empty())
-            submap_.add(keyframe_surface_world(out.T_world_body, in.stamp_s,
-                                               prior.dt_s > 0.0 ? velocity_between(last_pose_.inverse() * out.T_world_body,
-                                                                                   prior.dt_s)
-                                                                : velocity_),
-                        out.T_world_body);
+            submap_.add(keyframe_surface_world(), out.T_world_body);
         else
             submap_.add(transform(f.surface, out.T_world_body), out.T_world_body);
     }
@@ -295,20 +291,12 @@ void Odometry::remember(RecentScan scan) {
     }
 }
 
-std::vector<SurfacePoint> Odometry::keyframe_surface_world(const Pose2& T_world_body, double stamp_s,
-                                                           const BodyVelocity& velocity) const {
+std::vector<SurfacePoint> Odometry::keyframe_surface_world() const {
     PointCloud all;
     std::size_t total = 0;
-    for (const RecentScan& r : recent_) total += r.points_body.size();
+    for (const RecentScan& r : recent_) total += r.points_world.size();
     all.reserve(total);
-    for (const RecentScan& r : recent_) {
-        // T_world_scan = T_world_body * T_body_scan, the scan's body reached from the keyframe's at constant velocity.
-        const Pose2 T_world_scan = T_world_body * integrate(velocity, r.stamp_s - stamp_s);
-        for (RadarPoint p : r.points_body) {
-            p.position_m = T_world_scan * p.position_m;
-            all.push_back(p);
-        }
-    }
+    for (const RecentScan& r : recent_) all.insert(all.end(), r.points_world.begin(), r.points_world.end());
     return compute_surface_points(all, config_.surface);
 }
 

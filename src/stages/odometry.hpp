@@ -72,11 +72,9 @@ const char* to_string(OdometryOutput::Status status);
 /// Partial scans (overlapping publication, `OdometryInput::refreshed_fraction` < 1): a partial scan registers
 /// against the submap like a full one, but a keyframe made of it alone would cover only the refreshed sector,
 /// and the next scans, refreshed elsewhere, would find little to match. So a keyframe of a partial scan holds
-/// the points of the last registered scans back until their refreshed fractions add up to a full revolution,
-/// as one de-skewed sweep: each older scan is moved into the keyframe's body frame by the keyframe's velocity
-/// over the time between them (like the stale sectors of a full image de-skewed by their acquisition times),
-/// not by its own registered pose, so that each sector does not carry the error of the scan that last refreshed
-/// it. Its surface points are computed on that union. Full-revolution keyframes are the scan alone, as before.
+/// the points of the last registered scans (each in the world frame at its own registered pose, motion
+/// compensated) back until their refreshed fractions add up to a full revolution; its surface points are
+/// computed on that union. Full-revolution keyframes are the scan alone, as before.
 class Odometry {
 public:
     /// `resolved` must have passed resolve() (metric fields > 0); throws std::invalid_argument otherwise.
@@ -131,19 +129,15 @@ private:
     void refine_compensation(const OdometryInput& in, const Prior& prior, const BodyVelocity& used,
                              FrameFit& f) const;
 
-    /// A registered scan's (de-skewed) points in its body frame at its stamp and the fraction of the circle
-    /// it covers.
+    /// A registered scan's points in the world frame and the fraction of the circle it covers.
     struct RecentScan {
-        PointCloud points_body;
-        double stamp_s = 0.0;
+        PointCloud points_world;
         double fraction = 1.0;
     };
     /// Keeps `scan` and the older recent scans still needed to cover one revolution together with it.
     void remember(RecentScan scan);
-    /// Surface points (world frame) of a keyframe at `T_world_body` and `stamp_s` from the recent scans (the
-    /// newest is the keyframe's own), the older ones moved into its body frame by `velocity` as one sweep.
-    std::vector<SurfacePoint> keyframe_surface_world(const Pose2& T_world_body, double stamp_s,
-                                                     const BodyVelocity& velocity) const;
+    /// Surface points (world frame) of a keyframe from the recent scans (the newest is the keyframe's own).
+    std::vector<SurfacePoint> keyframe_surface_world() const;
 
     /// The yaw change prev -> curr from a LodeStar rotation over an acquisition span (see OdometryInput);
     /// empty when the history does not reach back to the span's start.
