@@ -49,7 +49,7 @@ struct ConfigFlags {
     std::string preset = "simulator";
     std::string config_file;
     int threads = -1;
-    std::string features, lodestar, overlap, cost, loss, motion_compensation;
+    std::string features, lodestar, overlap, cost, loss, solver, motion_compensation;
     int k = -1;
     int submap = -1;
     int max_in_flight = -1;
@@ -64,6 +64,7 @@ struct ConfigFlags {
         cmd.add_option("--k", k, "points per azimuth for k-nearest / k-strongest");
         cmd.add_option("--cost", cost, "registration residual: p2l | p2p | p2d");
         cmd.add_option("--loss", loss, "robust loss: cauchy | huber | none");
+        cmd.add_option("--solver", solver, "registration solver: ceres | gauss-newton");
         cmd.add_option("--motion-compensation", motion_compensation, "de-skew with per-spoke times: on | off");
         cmd.add_option("--submap", submap, "keyframes in the registration submap");
         cmd.add_option("--max-in-flight", max_in_flight, "frames in flight in the pipeline (0 = 4 x threads)");
@@ -81,6 +82,7 @@ struct ConfigFlags {
             if (!features.empty()) c.features.mode = parse_feature_mode(features);
             if (!cost.empty()) c.registration.cost = parse_cost_type(cost);
             if (!loss.empty()) c.registration.loss = parse_loss_type(loss);
+            if (!solver.empty()) c.registration.solver = parse_solver_type(solver);
         } catch (const std::invalid_argument& e) {
             throw UsageError(e.what());
         }

@@ -32,6 +32,7 @@ surface:
   intensity_offset: 0
 registration:
   cost: p2l
+  solver: ceres
   loss: cauchy
   loss_scale_m: 0
   similarity_weight: true

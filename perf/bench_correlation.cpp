@@ -58,7 +58,8 @@ int main(int argc, char** argv) {
     Descriptor prev, curr;
     prev.ray_sum.assign(static_cast<std::size_t>(bins), 0.0);
     for (int bump = 0; bump < 40; ++bump) {
-        const double centre = uniform(rng) * bins, width = 2.0 + 30.0 * uniform(rng), height = 500.0 + 3000.0 * uniform(rng);
+        const double centre = uniform(rng) * bins, width = 2.0 + 30.0 * uniform(rng);
+        const double height = 500.0 + 3000.0 * uniform(rng);
         for (int t = 0; t < bins; ++t) {
             double d = std::abs(t - centre);
             d = std::min(d, bins - d);
@@ -75,9 +76,11 @@ int main(int argc, char** argv) {
     const DescriptorCorrelator correlator(bins, config);
     const DescriptorSpectrum prev_spectrum = correlator.spectrum(prev);
     RotationEstimate fft{}, direct{};
-    const double fft_s = best_seconds_per_call(200, 5, [&] { fft = correlator.correlate(prev_spectrum, correlator.spectrum(curr)); });
+    const double fft_s =
+        best_seconds_per_call(200, 5, [&] { fft = correlator.correlate(prev_spectrum, correlator.spectrum(curr)); });
     const DescriptorSpectrum curr_spectrum = correlator.spectrum(curr);
-    const double correlate_s = best_seconds_per_call(200, 5, [&] { fft = correlator.correlate(prev_spectrum, curr_spectrum); });
+    const double correlate_s =
+        best_seconds_per_call(200, 5, [&] { fft = correlator.correlate(prev_spectrum, curr_spectrum); });
     const double direct_s = best_seconds_per_call(3, 3, [&] { direct = correlate_direct(prev, curr, config); });
     const double expected = 2.0 * M_PI * shift_bins / bins;
     fmt::print("correlation of {} bins (true rotation {:.3f} deg):\n", bins, rad_to_deg(expected));

@@ -114,7 +114,8 @@ int main(int argc, char** argv) {
                 });
             }
             const StaleSectors* stale_ptr = stale ? &*stale : nullptr;
-            PointCloud points = timed(stage["features (contour+knearest)"], [&] { return features.extract(frame.image, stale_ptr); });
+            PointCloud points =
+                timed(stage["features (contour+knearest)"], [&] { return features.extract(frame.image, stale_ptr); });
             timed(stage["contour only"], [&] { return contour.extract(frame.image, stale_ptr); });
             timed(stage["knearest only"], [&] { return knearest.extract(frame.image, stale_ptr); });
             DescriptorSpectrum spectrum = timed(stage["descriptor + spectrum"],
@@ -125,7 +126,8 @@ int main(int argc, char** argv) {
                     timed(stage["correlation"], [&] { return correlator.correlate(*prev_spectrum, spectrum); });
                 if (r.valid) theta_L = r.theta_rad;
             }
-            const auto surface = timed(stage["surface points"], [&] { return compute_surface_points(points, config.surface); });
+            const auto surface =
+                timed(stage["surface points"], [&] { return compute_surface_points(points, config.surface); });
             total_points += points.size();
             total_surface += surface.size();
             OdometryInput in;

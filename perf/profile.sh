@@ -55,10 +55,12 @@ perf report -i "$OUT/perf.data" --stdio --no-children -g none --percent-limit 0.
 perf report -i "$OUT/perf.data" --stdio --children -g caller,0.5,callee --percent-limit 3 2>/dev/null |
     grep -v '^$' >"$OUT/callers.txt"
 perf script -i "$OUT/perf.data" 2>/dev/null | awk '
-    /^\S/ { if (stack != "") folded[stack]++; stack = ""; next }
-    /^\s+[0-9a-f]+ / { fn = $2; sub(/\+0x[0-9a-f]+$/, "", fn); stack = (stack == "" ? fn : fn ";" stack); next }
+    /^[^ \t]/ { if (stack != "") folded[stack]++; stack = ""; next }
+    /^[ \t]+[0-9a-f]+ / {
+        fn = $0; sub(/^[ \t]+[0-9a-f]+ /, "", fn); sub(/ \([^()]*\)$/, "", fn); sub(/\+0x[0-9a-f]+$/, "", fn)
+        gsub(/;/, ",", fn); stack = (stack == "" ? fn : fn ";" stack); next }
     END { if (stack != "") folded[stack]++; for (s in folded) print s, folded[s] }' |
-    sort -k2 -n -r -t' ' >"$OUT/folded.txt" || true
+    awk '{ print $NF "\t" $0 }' | sort -t "$(printf '\t')" -k1,1nr | cut -f2- >"$OUT/folded.txt" || true
 
 echo "== top $TOP entries by self time ($EVENT samples; $OUT/report.txt) =="
 cat "$OUT/report.txt"

@@ -53,6 +53,8 @@ struct Reader {
                 field = parse_cost_type(text);
             } else if constexpr (std::is_same_v<T, LossType>) {
                 field = parse_loss_type(text);
+            } else if constexpr (std::is_same_v<T, SolverType>) {
+                field = parse_solver_type(text);
             } else if constexpr (std::is_same_v<T, ContourRcs>) {
                 field = parse_contour_rcs(text);
             } else {

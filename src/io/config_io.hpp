@@ -54,6 +54,7 @@ void visit_config_fields(ConfigT& c, Visitor&& visit) {
     visit("surface", "intensity_offset", c.surface.intensity_offset);
 
     visit("registration", "cost", c.registration.cost);
+    visit("registration", "solver", c.registration.solver);
     visit("registration", "loss", c.registration.loss);
     visit("registration", "loss_scale_m", c.registration.loss_scale_m);
     visit("registration", "similarity_weight", c.registration.similarity_weight);

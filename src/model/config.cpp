@@ -80,6 +80,7 @@ const char* to_string(LossType loss) {
     }
     return "?";
 }
+const char* to_string(SolverType solver) { return solver == SolverType::Ceres ? "ceres" : "gauss-newton"; }
 const char* to_string(ContourRcs rcs) { return rcs == ContourRcs::High ? "high" : "low"; }
 
 FeatureMode parse_feature_mode(const std::string& t) {
@@ -101,6 +102,11 @@ LossType parse_loss_type(const std::string& t) {
     if (t == "huber") return LossType::Huber;
     if (t == "none") return LossType::None;
     throw std::invalid_argument(fmt::format("unknown loss '{}' (expected cauchy, huber or none)", t));
+}
+SolverType parse_solver_type(const std::string& t) {
+    if (t == "ceres") return SolverType::Ceres;
+    if (t == "gauss-newton") return SolverType::GaussNewton;
+    throw std::invalid_argument(fmt::format("unknown solver '{}' (expected ceres or gauss-newton)", t));
 }
 ContourRcs parse_contour_rcs(const std::string& t) {
     if (t == "high") return ContourRcs::High;

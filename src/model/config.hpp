@@ -20,6 +20,11 @@ enum class FeatureMode {
 
 enum class CostType { PointToLine, PointToPoint, PointToDistribution };
 enum class LossType { Cauchy, Huber, None };
+/// How each association round's robust least-squares problem over (x, y, theta) is solved.
+enum class SolverType {
+    Ceres,        ///< Ceres Solver, Levenberg-Marquardt, analytic Jacobians (the paper's choice)
+    GaussNewton,  ///< the same problem by a hand-written damped Gauss-Newton on 3 parameters (faster, same minimum)
+};
 
 /// LodeStar descriptor (Eq. 1) and its circular cross-correlation (Eq. 2).
 struct DescriptorConfig {
@@ -66,6 +71,7 @@ struct SurfaceConfig {
 /// Semi-direct registration (Eqs. 4-6) and keyframes.
 struct RegistrationConfig {
     CostType cost = CostType::PointToLine;
+    SolverType solver = SolverType::Ceres;  ///< --solver ceres|gauss-newton
     LossType loss = LossType::Cauchy;  ///< Eq. 5
     double loss_scale_m = 0.0;         ///< scale of the robust loss; 0 = auto: 1 px
     bool similarity_weight = true;     ///< alpha of Eq. 6 (CFEAR combined weight)
@@ -119,11 +125,13 @@ Config resolve(const Config& config, const RadarMeta& meta);
 const char* to_string(FeatureMode mode);
 const char* to_string(CostType cost);
 const char* to_string(LossType loss);
+const char* to_string(SolverType solver);
 const char* to_string(ContourRcs rcs);
 /// Parsers throw std::invalid_argument naming the bad value.
 FeatureMode parse_feature_mode(const std::string& text);
 CostType parse_cost_type(const std::string& text);
 LossType parse_loss_type(const std::string& text);
+SolverType parse_solver_type(const std::string& text);
 ContourRcs parse_contour_rcs(const std::string& text);
 
 }  // namespace lodestar

@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include <ceres/ceres.h>
+
 #include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <cmath>
@@ -368,6 +370,79 @@ RoundResult solve_round(const std::vector<Match>& matches, const RegistrationCon
     return result;
 }
 
+
+// ---------------------------------------------------------------------------------------------------------------
+// One round with Ceres Solver: the same residuals (Eq. 4 / point-to-line / point-to-distribution), the same
+// robust loss (Eq. 5) and weights (Eq. 6), Levenberg-Marquardt over the double[3] (x, y, theta).
+
+/// e = A (R(theta) p_source + t - p_target), with its analytic Jacobian; ROWS = 1 (point-to-line) or 2.
+template <int ROWS>
+class MatchResidual final : public ceres::SizedCostFunction<ROWS, 3> {
+public:
+    explicit MatchResidual(const Term& term) : t_(term) {}
+    bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+        const double* pose = parameters[0];
+        const double c = std::cos(pose[2]), s = std::sin(pose[2]);
+        const double rx = c * t_.source_x - s * t_.source_y, ry = s * t_.source_x + c * t_.source_y;
+        const double dx = rx + pose[0] - t_.target_x, dy = ry + pose[1] - t_.target_y;
+        residuals[0] = t_.a00 * dx + t_.a01 * dy;
+        if constexpr (ROWS == 2) residuals[1] = t_.a10 * dx + t_.a11 * dy;
+        if (jacobians && jacobians[0]) {
+            double* j = jacobians[0];  // row-major ROWS x 3
+            j[0] = t_.a00;
+            j[1] = t_.a01;
+            j[2] = -t_.a00 * ry + t_.a01 * rx;
+            if constexpr (ROWS == 2) {
+                j[3] = t_.a10;
+                j[4] = t_.a11;
+                j[5] = -t_.a10 * ry + t_.a11 * rx;
+            }
+        }
+        return true;
+    }
+
+private:
+    Term t_;
+};
+
+ceres::LossFunction* make_loss(const RegistrationConfig& config) {
+    switch (config.loss) {
+        case LossType::Cauchy: return new ceres::CauchyLoss(config.loss_scale_m);
+        case LossType::Huber: return new ceres::HuberLoss(config.loss_scale_m);
+        case LossType::None: break;
+    }
+    return nullptr;
+}
+
+RoundResult solve_round_ceres(const std::vector<Match>& matches, const RegistrationConfig& config, double* pose) {
+    const Terms terms = make_terms(matches, config);
+    ceres::Problem::Options problem_options;
+    problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+    problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    ceres::Problem problem(problem_options);
+    for (const Term& t : terms.terms) {
+        ceres::CostFunction* cost = terms.rows == 1 ? static_cast<ceres::CostFunction*>(new MatchResidual<1>(t))
+                                                    : static_cast<ceres::CostFunction*>(new MatchResidual<2>(t));
+        // alpha * rho(|e|^2) (Eq. 6 on Eq. 5): ScaledLoss of the robust loss; a null loss is the squared norm.
+        problem.AddResidualBlock(cost, new ceres::ScaledLoss(make_loss(config), t.weight, ceres::TAKE_OWNERSHIP),
+                                 pose);
+    }
+    ceres::Solver::Options options;
+    options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    options.max_num_iterations = std::max(config.max_solver_iterations, 1);
+    options.num_threads = 1;  // the pipeline parallelises across frames, not inside the serial stage
+    options.logging_type = ceres::SILENT;
+    options.minimizer_progress_to_stdout = false;
+    ceres::Solver::Summary summary;
+    ceres::Solve(options, &problem, &summary);
+    RoundResult result;
+    result.iterations = static_cast<int>(summary.iterations.size());
+    result.cost = summary.final_cost;
+    result.usable = summary.termination_type != ceres::FAILURE && std::isfinite(summary.final_cost) &&
+                    std::isfinite(pose[0]) && std::isfinite(pose[1]) && std::isfinite(pose[2]);
+    return result;
+}
+
 // ---------------------------------------------------------------------------------------------------------------
 // Conditioning of the solution
 
@@ -479,7 +554,9 @@ RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, c
         if (result.correspondences < config.min_correspondences)
             return failed(T_world_body_guess,
                           fmt::format("{} correspondences in round {}", result.correspondences, round + 1), result);
-        const RoundResult solved = solve_round(matches, round_config, pose);
+        const RoundResult solved = round_config.solver == SolverType::Ceres
+                                       ? solve_round_ceres(matches, round_config, pose)
+                                       : solve_round(matches, round_config, pose);
         result.final_cost = solved.cost;
         result.solver_iterations += solved.iterations;
         if (!solved.usable) return failed(T_world_body_guess, "solver failed", result);

@@ -79,7 +79,7 @@ struct RegistrationResult {
     std::string failure;          ///< why not successful; empty on success
     int correspondences = 0;      ///< of the last round
     int rounds = 0;               ///< association rounds run
-    double final_cost = 0.0;      ///< Ceres cost of the last round
+    double final_cost = 0.0;      ///< robust cost 0.5 sum alpha rho(e^2) of the last round
     double inlier_fraction = 0.0;  ///< correspondences with |e| < loss_scale at the solution
     double matched_fraction = 0.0;  ///< source points with at least one correspondence at the solution
     double information_ratio = 0.0;  ///< weakest / strongest eigenvalue of the scaled information matrix
