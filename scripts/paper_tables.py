@@ -53,9 +53,11 @@ def cell(summary):
     ev = summary.get("evaluation")
     if not ev:
         return "n/a"
-    t = ev["ape_translation_m"]["rmse"]
-    r = ev["ape_rotation_deg"]["rmse"]
-    return f"{t:.2f}/{r:.2f}"
+    t = ev["ape"]["translation_m"]["rmse"]
+    r = ev["ape"]["rotation_deg"]["rmse"]
+    path = ev.get("ground_truth_path_length_m") or 0.0
+    share = f" ({100.0 * t / path:.2f} %)" if path > 0 else ""
+    return f"{t:.2f}{share} / {r:.2f}"
 
 
 def main():
@@ -67,6 +69,7 @@ def main():
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--threads", type=int, default=0)
     parser.add_argument("--no-k-table", action="store_true")
+    parser.add_argument("--reuse", action="store_true", help="keep the runs whose summary.json exists")
     args = parser.parse_args()
 
     if not os.path.exists(args.lodestar):
@@ -103,8 +106,11 @@ def main():
                    "--threads", str(args.threads)]
             for key, value in flags.items():
                 cmd += [f"--{key}", value]
-            print(f"run {label} on {name}", flush=True)
-            code = run(cmd, os.path.join(args.out, f"run-{slug(label)}-{name}.log"))
+            if args.reuse and os.path.exists(os.path.join(out_dir, "summary.json")):
+                code = 0
+            else:
+                print(f"run {label} on {name}", flush=True)
+                code = run(cmd, os.path.join(args.out, f"run-{slug(label)}-{name}.log"))
             summary = None
             if code == 0:
                 with open(os.path.join(out_dir, "summary.json")) as f:
@@ -115,13 +121,17 @@ def main():
     lines = [f"Measured {datetime.date.today().isoformat()} on {platform.node()} ({platform.machine()}, "
              f"{os.cpu_count()} cores) with `python3 scripts/paper_tables.py"
              + (f" --frames {args.frames}" if args.frames else "") + "`.",
-             "Cells: translational / rotational APE, RMSE in metres / degrees, after a planar SE(2) alignment "
-             "(as evo_ape --align).", ""]
+             "Cells: translational APE RMSE in metres (and in % of the path) / rotational APE RMSE in degrees, "
+             "after a planar SE(2) alignment (as evo_ape --align); 'failed' = the run exited with an error.", ""]
     paths = {}
     for name in scenarios:
         any_summary = next((results[(label, name)] for _, label, _ in runs if results.get((label, name))), None)
         if any_summary and any_summary.get("evaluation"):
             paths[name] = any_summary["evaluation"].get("ground_truth_path_length_m", 0.0)
+    solvers = {r["effective_config"]["registration"]["solver"] for r in results.values()
+               if r and "solver" in r.get("effective_config", {}).get("registration", {})}
+    if solvers:
+        lines.insert(2, f"Registration solver: {', '.join(sorted(solvers))}.")
     header = "| Configuration | " + " | ".join(f"`{n}` ({paths.get(n, 0):.0f} m)" for n in scenarios) + " |"
     rule = "|---|" + "---|" * len(scenarios)
     titles = {"III": "Table III: baselines and the proposed method",
