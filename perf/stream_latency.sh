@@ -25,5 +25,5 @@ lat = s["frame_latency_ms"]
 ev = s.get("evaluation", {})
 print(f"stream latency at --rate {sys.argv[2]}: {s['frames']['read']} frames, last spoke -> pose "
       f"mean {lat['mean']:.1f} ms, p99 {lat['p99']:.1f} ms; registration p99 {s['stages']['registration']['p99_ms']:.1f} ms; "
-      f"APE {ev.get('ape_translation_m', {}).get('rmse', float('nan')):.2f} m")
+      f"APE {ev.get('ape', {}).get('translation_m', {}).get('rmse', float('nan')):.2f} m")
 PY

@@ -145,7 +145,7 @@ WorkPtr read_next(PipelineState& st, oneapi::tbb::flow_control& fc) {
     auto w = std::make_shared<FrameWork>();
     w->seq = st.next_seq++;
     w->source = std::move(*next);
-    w->admitted = t0;
+    w->admitted = Clock::now();  // latency counts from the moment the source delivers the frame
     if (!w->source.error.empty())
         w->fail("source", fmt::format("{}: {}", w->source.origin, w->source.error));
     w->stage_seconds[static_cast<int>(Stage::Read)] = std::chrono::duration<double>(Clock::now() - t0).count();
