@@ -18,21 +18,14 @@
 #include "stages/scan_conversion.hpp"
 #include "test_support.hpp"
 
+using lodestar::test::square_meta;
+
 using namespace lodestar;
 
 namespace {
 
 constexpr double kPi = std::numbers::pi;
 constexpr double kDeg = kPi / 180.0;
-
-RadarMeta square_meta(int size, double resolution) {
-    RadarMeta m;
-    m.resolution_m_per_px = resolution;
-    m.center_x_px = (size - 1) / 2.0;
-    m.center_y_px = (size - 1) / 2.0;
-    m.image_size_px = size;
-    return m;
-}
 
 DescriptorConfig resolved_descriptor(const RadarMeta& meta, double max_rotation_deg = 180.0) {
     Config c;

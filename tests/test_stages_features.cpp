@@ -1,6 +1,10 @@
 // Marine features: contour, k-nearest, contour+k-nearest and the k-strongest baseline.
 #include <doctest/doctest.h>
 
+#include "test_support.hpp"
+
+using lodestar::test::square_meta;
+
 #include <algorithm>
 #include <cmath>
 #include <ctime>
@@ -18,16 +22,6 @@
 using namespace lodestar;
 
 namespace {
-
-RadarMeta square_meta(int size, double resolution, ContourRcs rcs = ContourRcs::High) {
-    RadarMeta m;
-    m.resolution_m_per_px = resolution;
-    m.center_x_px = (size - 1) / 2.0;
-    m.center_y_px = (size - 1) / 2.0;
-    m.image_size_px = size;
-    m.contour_rcs = rcs;
-    return m;
-}
 
 FeatureConfig resolved_features(const RadarMeta& meta, FeatureMode mode, int k, int bins) {
     Config c;

@@ -1,6 +1,10 @@
 // Overlapping data elimination (Eq. 7): stale sectors from pixels and from acquisition times.
 #include <doctest/doctest.h>
 
+#include "test_support.hpp"
+
+using lodestar::test::square_meta;
+
 #include <cmath>
 #include <ctime>
 #include <limits>
@@ -16,15 +20,6 @@
 using namespace lodestar;
 
 namespace {
-
-RadarMeta square_meta(int size, double resolution) {
-    RadarMeta m;
-    m.resolution_m_per_px = resolution;
-    m.center_x_px = (size - 1) / 2.0;
-    m.center_y_px = (size - 1) / 2.0;
-    m.image_size_px = size;
-    return m;
-}
 
 /// One acquisition of a fixed scene: islands with speckle and random sea clutter, a few % of the pixels.
 cv::Mat acquire(const RadarMeta& meta, unsigned seed) {

@@ -7,6 +7,8 @@
 #include <random>
 #include <string>
 
+#include "model/frame.hpp"
+
 namespace lodestar::test {
 
 /// Root of the real data (`../shared/data` beside the checkout), overridable with LODESTAR_DATA_DIR.
@@ -23,6 +25,17 @@ inline std::string error_of(const std::function<void()>& fn) {
         return e.what();
     }
     return "";
+}
+
+/// Metadata of an N x N head-up image with the radar at its centre.
+inline RadarMeta square_meta(int size, double resolution, ContourRcs rcs = ContourRcs::High) {
+    RadarMeta m;
+    m.resolution_m_per_px = resolution;
+    m.center_x_px = (size - 1) / 2.0;
+    m.center_y_px = (size - 1) / 2.0;
+    m.image_size_px = size;
+    m.contour_rcs = rcs;
+    return m;
 }
 
 /// A fresh, empty scratch directory under the build tree, removed when the object dies.

@@ -211,36 +211,18 @@ void DescriptorExtractor::compute(const cv::Mat& image, Descriptor& out) const {
     double* L = out.ray_sum.data();
     const int n_img = meta_.image_size_px;
     const float* weights = weight_.data();
-    for (int r = 0; r < n_img; ++r) {
-        const std::uint8_t* row = image.ptr<std::uint8_t>(r);
-        const std::size_t row_base = static_cast<std::size_t>(r) * n_img;
-        int c = 0;
-        while (c < n_img) {
-            // Skip empty runs eight pixels at a time: marine images are mostly zero.
-            if (c + 8 <= n_img) {
-                std::uint64_t word;
-                std::memcpy(&word, row + c, sizeof(word));
-                if (word == 0) {
-                    c += 8;
-                    continue;
-                }
-            }
-            const unsigned v = row[c];
-            if (v != 0) {
-                const std::size_t k = row_base + c;
-                const std::uint32_t b = offset_[k];
-                const int count = static_cast<int>(offset_[k + 1] - b);
-                const int first = first_bin_[k];
-                const float* w = weights + b;
-                const double value = v;
-                const int head = std::min(count, bins_ - first);
-                double* dst = L + first;
-                for (int j = 0; j < head; ++j) dst[j] += value * w[j];
-                for (int j = head; j < count; ++j) L[j - head] += value * w[j];
-            }
-            ++c;
-        }
-    }
+    for_each_return(image, [&](int r, int c, unsigned v) {
+        const std::size_t k = static_cast<std::size_t>(r) * n_img + c;
+        const std::uint32_t b = offset_[k];
+        const int count = static_cast<int>(offset_[k + 1] - b);
+        const int first = first_bin_[k];
+        const float* w = weights + b;
+        const double value = v;
+        const int head = std::min(count, bins_ - first);
+        double* dst = L + first;
+        for (int j = 0; j < head; ++j) dst[j] += value * w[j];
+        for (int j = head; j < count; ++j) L[j - head] += value * w[j];
+    });
 }
 
 Descriptor compute_descriptor_dense(const cv::Mat& image, const RadarMeta& meta, const DescriptorConfig& resolved) {

@@ -70,32 +70,17 @@ PointCloud extract(const cv::Mat& image, const RadarMeta& meta, const FeatureCon
     // One allocation: at most every return pixel is a candidate (countNonZero is a fast vectorised pass).
     candidates.reserve(static_cast<std::size_t>(cv::countNonZero(image)));
     std::vector<std::uint32_t> per_sector(static_cast<std::size_t>(sectors) + 1, 0);
-    for (int r = 0; r < n; ++r) {
-        const std::uint8_t* row = image.ptr<std::uint8_t>(r);
-        int c = 0;
-        while (c < n) {
-            if (c + 8 <= n) {
-                std::uint64_t word;
-                std::memcpy(&word, row + c, sizeof(word));
-                if (word == 0) {
-                    c += 8;
-                    continue;
-                }
-            }
-            const unsigned v = row[c];
-            if (v != 0 && accepts(r, c, v)) {
-                float azimuth, range;
-                polar_of(r, c, azimuth, range);
-                if (range >= min_range && range <= max_range && !(use_stale && stale->is_stale(azimuth))) {
-                    const auto s = static_cast<std::uint32_t>(azimuth_sector(azimuth, sectors));
-                    candidates.push_back({range, azimuth, static_cast<std::uint32_t>(r) * n + c,
-                                          static_cast<std::uint16_t>(s), static_cast<std::uint8_t>(v)});
-                    ++per_sector[s + 1];
-                }
-            }
-            ++c;
+    for_each_return(image, [&](int r, int c, unsigned v) {
+        if (!accepts(r, c, v)) return;
+        float azimuth, range;
+        polar_of(r, c, azimuth, range);
+        if (range >= min_range && range <= max_range && !(use_stale && stale->is_stale(azimuth))) {
+            const auto s = static_cast<std::uint32_t>(azimuth_sector(azimuth, sectors));
+            candidates.push_back({range, azimuth, static_cast<std::uint32_t>(r) * n + c,
+                                  static_cast<std::uint16_t>(s), static_cast<std::uint8_t>(v)});
+            ++per_sector[s + 1];
         }
-    }
+    });
 
     // Bucket by sector (counting sort, stable).
     for (int s = 0; s < sectors; ++s) per_sector[s + 1] += per_sector[s];

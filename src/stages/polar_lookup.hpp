@@ -10,6 +10,7 @@
 // are identical; the table only saves an atan2 and a sqrt per return pixel.
 #include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <numbers>
 #include <vector>
 
@@ -88,6 +89,29 @@ private:
     int sectors_;
     std::vector<std::uint16_t> sector_;
 };
+
+/// Calls fn(row, col, value) for every non-zero pixel of a CV_8UC1 image, in row-major order, skipping empty runs
+/// eight pixels at a time: marine radar images are mostly zero, so the stages touch only the returns.
+template <typename Fn>
+inline void for_each_return(const cv::Mat& image, Fn&& fn) {
+    const int rows = image.rows, cols = image.cols;
+    for (int r = 0; r < rows; ++r) {
+        const std::uint8_t* row = image.ptr<std::uint8_t>(r);
+        int c = 0;
+        while (c < cols) {
+            if (c + 8 <= cols) {
+                std::uint64_t word;
+                std::memcpy(&word, row + c, sizeof(word));
+                if (word == 0) {
+                    c += 8;
+                    continue;
+                }
+            }
+            if (row[c] != 0) fn(r, c, static_cast<unsigned>(row[c]));
+            ++c;
+        }
+    }
+}
 
 /// Throws std::invalid_argument unless `image` is a CV_8UC1 image of the size in `meta`; `what` names the
 /// caller in the message.
