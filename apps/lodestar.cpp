@@ -1,6 +1,7 @@
 // lodestar: radar-only odometry for ships. A thin command-line front end over src/graph and src/io.
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <opencv2/core/utility.hpp>
 
 #include <atomic>
 #include <csignal>
@@ -23,14 +24,26 @@ using namespace lodestar;
 namespace {
 
 std::atomic<bool> g_stop{false};
+std::atomic<int> g_stop_signal{0};
 
-extern "C" void on_signal(int) {
-    if (g_stop.exchange(true)) std::_Exit(130);  // a second Ctrl-C ends at once
+/// Exit statuses of `lodestar run` (documented in docs/reliability.md).
+constexpr int kExitInputError = 1;     ///< bad input, before or during the run
+constexpr int kExitOutputError = 3;    ///< an output could not be written (disk full, ...)
+constexpr int kExitUnreconciled = 4;   ///< the frame accounting does not add up (a defect)
+constexpr int kExitSignalBase = 128;   ///< stopped by a signal: 128 + its number (130 SIGINT, 143 SIGTERM)
+
+extern "C" void on_signal(int signo) {
+    if (g_stop.exchange(true)) std::_Exit(kExitSignalBase + signo);  // a second signal ends at once
+    g_stop_signal.store(signo);
 }
 
 void install_signal_handlers() {
     std::signal(SIGINT, on_signal);
     std::signal(SIGTERM, on_signal);
+    // A file over RLIMIT_FSIZE makes write() fail with EFBIG (reported, the file left whole) instead of killing us;
+    // a closed socket makes send() fail with EPIPE.
+    std::signal(SIGXFSZ, SIG_IGN);
+    std::signal(SIGPIPE, SIG_IGN);
 }
 
 /// A usage error: exit status 2.
@@ -149,14 +162,36 @@ int cmd_run(const std::string& input, const fs::path& output, const ConfigFlags&
     meta.apply(request.source_options);
     if (!ground_truth.empty()) request.ground_truth = ground_truth;
     request.stop_requested = &g_stop;
+    request.stop_signal = &g_stop_signal;
     request.progress = !quiet;
     const graph::RunReport report = graph::run_job(request);
     print_run_result(report, output);
+    // One line per failure; the exit status is the first that applies in this order.
+    int status = 0;
+    if (!report.output_errors.empty()) {
+        std::fprintf(stderr, "lodestar: %s\n", report.output_errors.front().c_str());
+        if (report.output_errors.size() > 1)
+            std::fprintf(stderr, "lodestar: %zu more outputs could not be written (see summary.json output_errors)\n",
+                         report.output_errors.size() - 1);
+        status = kExitOutputError;
+    }
     if (!report.fatal_error.empty()) {
         std::fprintf(stderr, "lodestar: %s\n", report.fatal_error.c_str());
-        return 1;
+        if (status == 0) status = kExitInputError;
     }
-    return 0;
+    if (!report.accounting.reconciled) {
+        std::fprintf(stderr, "lodestar: frame accounting does not reconcile: %s\n",
+                     report.accounting.mismatches.empty() ? "?" : report.accounting.mismatches.front().c_str());
+        if (status == 0) status = kExitUnreconciled;
+    }
+    if (report.interrupted) {
+        const int signo = g_stop_signal.load();
+        std::fprintf(stderr, "lodestar: stopped by %s after %llu frames; outputs written\n",
+                     signo == SIGTERM ? "SIGTERM" : "SIGINT",
+                     static_cast<unsigned long long>(report.stats.frames_read));
+        if (status == 0) status = kExitSignalBase + (signo != 0 ? signo : SIGINT);
+    }
+    return status;
 }
 
 int cmd_simulate(const sim::ScenarioOptions& options, const fs::path& output, int threads, bool overwrite,
@@ -185,8 +220,11 @@ int cmd_demo(const fs::path& output, const std::string& scenario, int frames, in
     request.output_dir = output;
     request.config = flags.build();
     request.stop_requested = &g_stop;
+    request.stop_signal = &g_stop_signal;
     const graph::RunReport report = graph::run_job(request);
     print_run_result(report, output);
+    for (const auto& e : report.output_errors) std::fprintf(stderr, "lodestar: %s\n", e.c_str());
+    if (!report.output_errors.empty()) return kExitOutputError;
     if (!report.evaluation) {
         std::fprintf(stderr, "lodestar: demo: no evaluation could be made\n");
         return 1;
@@ -255,6 +293,9 @@ int cmd_eval(const std::string& estimate_path, const std::string& estimate_times
 }  // namespace
 
 int main(int argc, char** argv) {
+    // The flow graph (--threads) is the only source of parallelism: OpenCV runs its own operations on the
+    // calling thread instead of a second thread pool that would oversubscribe the cores.
+    cv::setNumThreads(0);
     CLI::App app{"lodestar: radar-only odometry for ships (LodeStar method)"};
     app.require_subcommand(1);
     app.set_version_flag("--version", "lodestar 0.1.0");

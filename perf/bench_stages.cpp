@@ -68,21 +68,26 @@ auto timed(Samples& s, Body&& body) {
 int main(int argc, char** argv) {
     using namespace lodestar;
     if (argc < 2) {
-        fmt::print(stderr, "usage: bench_stages SEQUENCE [--frames N] [--json FILE]\n");
+        fmt::print(stderr, "usage: bench_stages SEQUENCE [--frames N] [--json FILE] [--solver ceres|gauss-newton]\n");
         return 2;
     }
     const std::string dir = argv[1];
     std::size_t max_frames = 0;
-    std::string json_path;
+    std::string json_path, solver;
     for (int i = 2; i + 1 < argc; i += 2) {
         const std::string key = argv[i];
         if (key == "--frames") max_frames = std::strtoull(argv[i + 1], nullptr, 10);
         else if (key == "--json") json_path = argv[i + 1];
+        else if (key == "--solver") solver = argv[i + 1];
     }
     try {
         io::SequenceReader reader(dir);
         const RadarMeta meta = reader.meta();
-        const Config config = resolve(preset_config("simulator"), meta);
+        Config preset = preset_config("simulator");
+        if (solver == "gauss-newton") preset.registration.solver = SolverType::GaussNewton;
+        else if (solver == "ceres") preset.registration.solver = SolverType::Ceres;
+        else if (!solver.empty()) throw std::invalid_argument("--solver: expected ceres or gauss-newton, got " + solver);
+        const Config config = resolve(preset, meta);
         FeatureConfig contour_only = config.features, knearest_only = config.features;
         contour_only.mode = FeatureMode::Contour;
         knearest_only.mode = FeatureMode::KNearest;
@@ -101,6 +106,7 @@ int main(int argc, char** argv) {
         std::optional<RadarFrame> prev;
         std::optional<DescriptorSpectrum> prev_spectrum;
         std::size_t frames = 0, total_points = 0, total_surface = 0;
+        std::size_t total_rounds = 0, total_iterations = 0, total_registrations = 0;
         while (auto source = reader.next()) {
             if (max_frames && frames >= max_frames) break;
             if (!source->error.empty()) continue;
@@ -137,7 +143,11 @@ int main(int argc, char** argv) {
             in.azimuth_times = frame.azimuth_times;
             in.meta = frame.meta;
             in.theta_L_rad = theta_L;
-            timed(stage["odometry (surface + registration)"], [&] { return odometry.process(in); });
+            const OdometryOutput out =
+                timed(stage["odometry (surface + registration)"], [&] { return odometry.process(in); });
+            total_rounds += out.registration_rounds;
+            total_iterations += out.solver_iterations;
+            total_registrations += out.registrations;
             prev_spectrum = std::move(spectrum);
             prev = std::move(frame);
             ++frames;
@@ -145,6 +155,10 @@ int main(int argc, char** argv) {
         fmt::print("{}: {} frames of {} px, {:.0f} feature points and {:.0f} surface points per frame\n", dir, frames,
                    meta.image_size_px, frames ? double(total_points) / frames : 0.0,
                    frames ? double(total_surface) / frames : 0.0);
+        fmt::print("per frame: {:.2f} registrations, the last with {:.1f} association rounds and {:.1f} solver "
+                   "iterations\n",
+                   frames ? double(total_registrations) / frames : 0.0, frames ? double(total_rounds) / frames : 0.0,
+                   frames ? double(total_iterations) / frames : 0.0);
         fmt::print("{:<36} {:>7} {:>10} {:>10} {:>10}   (thread CPU time per frame)\n", "stage", "frames", "median_ms",
                    "p99_ms", "mean_ms");
         nlohmann::ordered_json out;

@@ -57,6 +57,10 @@ TEST_CASE("HALO capture replayed onto lo is received like the file") {
     StreamOptions live_options = o;
     live_options.idle_timeout_s = 3.0;
     live_options.beacon_timeout_s = 20.0;
+    // Spoke times are arrival times: on a loaded machine (or under a sanitizer) tcpreplay may stretch a 2 s
+    // revolution past the assembler's 10 s revolution timeout, which would drop it. The timeout is not what this
+    // test checks, so it allows any pace.
+    live_options.assembler.timeout_s = 120.0;
     auto live = open_stream_source("navico://236.6.9.51:7059?interface=127.0.0.1", live_options);
     auto autodetect = open_stream_source("navico://auto?interface=127.0.0.1", live_options);
     auto* live_udp = dynamic_cast<NavicoUdpSource*>(live.get());

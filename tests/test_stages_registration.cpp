@@ -214,3 +214,33 @@ TEST_CASE("a submap of several keyframes, and registration time") {
     submap.add({}, {});
     CHECK(submap.size() == 3);  // bounded
 }
+
+TEST_CASE("Ceres and the hand-written Gauss-Newton reach the same minimum of Eqs. 5-6") {
+    // The Ceres solver folds the robust loss into each residual (r = sqrt(alpha rho(e^2) / e^2) e); the
+    // Gauss-Newton reweights. Same objective: same solution and the same robust cost there.
+    const auto world = test::marine_world();
+    const Pose2 T_world_target{0.0, 0.0, 0.0};
+    const Pose2 motion{14.0, -6.0, deg_to_rad(7.0)};
+    const Scene scene = make_scene(world, T_world_target, T_world_target * motion, 77);
+    const Submap submap = one_keyframe(scene.target_world, T_world_target);
+    const Pose2 guess{motion.x - 3.0, motion.y + 2.0, motion.yaw + deg_to_rad(0.8)};
+    for (const CostType cost : {CostType::PointToLine, CostType::PointToPoint, CostType::PointToDistribution}) {
+        for (const LossType loss : {LossType::Cauchy, LossType::Huber, LossType::None}) {
+            RegistrationConfig config = registration_config(cost, loss);
+            config.solver = SolverType::Ceres;
+            const RegistrationResult with_ceres = register_scan(scene.source_body, submap, guess, config);
+            config.solver = SolverType::GaussNewton;
+            const RegistrationResult with_gn = register_scan(scene.source_body, submap, guess, config);
+            INFO(to_string(cost) << "/" << to_string(loss) << ": ceres (" << with_ceres.T_world_body.x << ", "
+                                 << with_ceres.T_world_body.y << ", " << rad_to_deg(with_ceres.T_world_body.yaw)
+                                 << " deg) cost " << with_ceres.final_cost << ", gauss-newton ("
+                                 << with_gn.T_world_body.x << ", " << with_gn.T_world_body.y << ", "
+                                 << rad_to_deg(with_gn.T_world_body.yaw) << " deg) cost " << with_gn.final_cost);
+            REQUIRE(with_ceres.success);
+            REQUIRE(with_gn.success);
+            CHECK(translation_error(with_ceres.T_world_body, with_gn.T_world_body) < 0.02);
+            CHECK(rotation_error_deg(with_ceres.T_world_body, with_gn.T_world_body) < 0.005);
+            CHECK(std::abs(with_ceres.final_cost - with_gn.final_cost) <= 1e-3 * with_gn.final_cost + 1e-9);
+        }
+    }
+}

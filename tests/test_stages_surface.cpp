@@ -150,5 +150,12 @@ TEST_CASE("surface points are deterministic, transform consistently and are fast
     MESSAGE(cloud.size() << " points -> " << a.size() << " surface points in " << cpu_ms << " ms CPU (" << ms
                          << " ms wall)");
     CHECK(total == a.size() * repeats);
-    CHECK(cpu_ms < 5.0);  // budget: well under 1 ms in Release; generous for sanitizer/debug builds
+    // Budget: well under 1 ms in Release; generous for debug builds. gcc's address+undefined instrumentation at -O1
+    // (scripts/sanitize.sh) measured 8 ms, so sanitizer builds get their own bound.
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+    const double budget_ms = 40.0;
+#else
+    const double budget_ms = 5.0;
+#endif
+    CHECK(cpu_ms < budget_ms);
 }

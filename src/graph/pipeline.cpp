@@ -14,6 +14,7 @@
 #include "stages/descriptor.hpp"
 #include "stages/features.hpp"
 #include "stages/overlap.hpp"
+#include "stages/surface_points.hpp"
 
 namespace lodestar::graph {
 
@@ -55,6 +56,8 @@ struct FrameWork {
     StaleSectors stale;
     bool has_stale = false;
     PointCloud points;
+    /// Oriented surface points of `points` as acquired (the registration de-skews them).
+    std::optional<std::vector<SurfacePoint>> surface;
     std::optional<DescriptorSpectrum> spectrum;
     /// The descriptor restricted to the azimuths refreshed since the previous image (set when sectors are stale).
     std::optional<DescriptorSpectrum> refreshed_spectrum;
@@ -62,6 +65,7 @@ struct FrameWork {
     std::string failure_category;  ///< counting key
     std::array<double, kStageCount> stage_seconds{};
     Clock::time_point admitted;
+    std::shared_ptr<FrameOutcome> outcome;  ///< set by the registration
 
     bool failed() const { return !failure.empty(); }
     void fail(std::string category, std::string message) {
@@ -161,7 +165,17 @@ void admit(PipelineState& st) {
 }
 
 void decode(FrameWork& w) {
+    // A frame that fails to decode keeps its stamp, number and origin: its pose (the motion model's) and its
+    // report need them.
+    const double stamp = w.source.stamp_s;
+    const std::uint64_t source_index = w.source.source_index;
+    std::string origin = w.source.origin;
     run_stage(w, Stage::Decode, "decode", [&] { w.frame = io::decode_source_frame(std::move(w.source)); });
+    if (w.failed()) {
+        w.frame.stamp_s = stamp;
+        w.frame.source_index = source_index;
+        w.frame.origin = std::move(origin);
+    }
     w.source = io::SourceFrame{};  // release the encoded bytes
 }
 
@@ -186,6 +200,8 @@ void extract(FrameWork& w) {
     run_stage(w, Stage::Features, "features", [&] {
         w.points = w.kit->features.extract(w.frame.image, w.has_stale ? &w.stale : nullptr);
     });
+    run_stage(w, Stage::SurfacePoints, "surface_points",
+              [&] { w.surface = compute_surface_points(w.points, w.kit->config.surface); });
 }
 
 void describe(FrameWork& w) {
@@ -214,6 +230,8 @@ OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<Rot
         in.seq = w.seq;
         in.stamp_s = w.frame.stamp_s;
         in.points = std::move(w.points);
+        in.surface_body = std::move(w.surface);
+        in.want_map_points = false;  // made in parallel after the registration (map_points)
         in.azimuth_times = w.frame.azimuth_times;
         in.meta = w.frame.meta;
         if (w.has_stale && w.stale.sectors() > 0)
@@ -254,6 +272,7 @@ OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<Rot
         }
         if (w.spectrum) st.prev_spectrum = std::move(w.spectrum);
         out = st.odometry->process(in);
+        w.points = std::move(in.points);
     });
     if (w.failed()) {
         const double stamp = w.frame.stamp_s != 0.0 ? w.frame.stamp_s : w.source.stamp_s;
@@ -312,7 +331,7 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
                 return w;
             });
         flow::sequencer_node<WorkPtr> extracted_in_order(g, by_seq);
-        flow::function_node<WorkPtr, std::shared_ptr<FrameOutcome>> registration(
+        flow::function_node<WorkPtr, WorkPtr> registration(
             g, flow::serial, [&st](WorkPtr w) {
                 auto outcome = std::make_shared<FrameOutcome>();
                 std::optional<RotationEstimate> lodestar;
@@ -327,9 +346,25 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
                 outcome->stale_sectors = w->has_stale ? w->stale.count() : 0;
                 if (lodestar) outcome->lodestar = LodestarReport{lodestar->theta_rad, lodestar->confidence, lodestar->valid};
                 outcome->stage_seconds = w->stage_seconds;
-                outcome->latency_s = std::chrono::duration<double>(Clock::now() - w->admitted).count();
-                return outcome;
+                w->outcome = std::move(outcome);
+                return w;
             });
+        // The frame's points in the world frame, for the map: in parallel, off the serial stage.
+        flow::function_node<WorkPtr, std::shared_ptr<FrameOutcome>> map_points(g, flow::unlimited, [](WorkPtr w) {
+            FrameOutcome& o = *w->outcome;
+            run_stage(*w, Stage::MapPoints, "map_points", [&] {
+                if (o.odometry.status == OdometryOutput::Status::Failed || w->points.empty()) return;
+                OdometryInput in;
+                in.stamp_s = w->frame.stamp_s;
+                in.points = std::move(w->points);
+                in.azimuth_times = w->frame.azimuth_times;
+                in.meta = w->frame.meta;
+                o.odometry.map_points_world = world_points(in, o.odometry);
+            });
+            o.stage_seconds = w->stage_seconds;
+            o.latency_s = std::chrono::duration<double>(Clock::now() - w->admitted).count();
+            return std::move(w->outcome);
+        });
         auto outcome_seq = [](const std::shared_ptr<FrameOutcome>& o) { return static_cast<std::size_t>(o->seq); };
         flow::sequencer_node<std::shared_ptr<FrameOutcome>> outcomes_in_order(g, outcome_seq);
         flow::function_node<std::shared_ptr<FrameOutcome>, int> sink(
@@ -363,7 +398,8 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
         flow::make_edge(join, merge);
         flow::make_edge(merge, extracted_in_order);
         flow::make_edge(extracted_in_order, registration);
-        flow::make_edge(registration, outcomes_in_order);
+        flow::make_edge(registration, map_points);
+        flow::make_edge(map_points, outcomes_in_order);
         flow::make_edge(outcomes_in_order, sink);
         flow::make_edge(sink, admission.decrementer());
 
@@ -372,6 +408,7 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
     });
     st.stats.wall_time_s = std::chrono::duration<double>(Clock::now() - t_start).count();
     st.stats.peak_frames_in_flight = st.peak_in_flight.load();
+    st.stats.frames_received = st.next_seq;
     if (st.source_error) {
         // Frames before the fatal error were all processed and handed to the sink; the caller decides
         // whether to write outputs before reporting the error.

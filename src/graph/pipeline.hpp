@@ -2,8 +2,9 @@
 // The oneTBB flow graph that streams radar frames through the stages of src/stages:
 //
 //   source -> limiter (frames in flight) -> decode (parallel) -> sequencer -> overlap elimination (ordered)
-//     -> { features (parallel) , LodeStar descriptor + FFT (parallel) } -> join -> sequencer
-//     -> correlation + registration (the only serial algorithm) -> output sink (ordered) -> limiter release
+//     -> { features + surface points (parallel) , LodeStar descriptor + FFT (parallel) } -> join -> sequencer
+//     -> correlation + registration (the only serial algorithm; it de-skews the surface points)
+//     -> map points (parallel) -> sequencer -> output sink (ordered) -> limiter release
 //
 // A frame that fails anywhere still travels as a placeholder carrying its sequence number and the reason,
 // so the sequencers never stall, and it is reported. The trajectory is identical for any thread count.
@@ -46,7 +47,8 @@ struct FrameOutcome {
 
 /// Counters and timing of one run.
 struct PipelineStats {
-    std::uint64_t frames_read = 0;
+    std::uint64_t frames_received = 0;  ///< frames the source handed over (each given a pipeline seq)
+    std::uint64_t frames_read = 0;      ///< frames that reached the output sink (= processed + skipped)
     std::uint64_t frames_processed = 0;
     std::map<std::string, std::uint64_t> skipped;  ///< category -> count
     std::uint64_t frames_skipped = 0;

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
+#include <thread>
+#include <chrono>
 
 namespace lodestar::graph {
 
@@ -60,6 +62,26 @@ ReplayReport replay_to_tcp(const ReplayRequest& request) {
     options.client_wait_s = request.client_wait_s;
     io::SpokeServer server(options);
     if (request.on_listening) request.on_listening(server.port());
+    // A stop request (SIGINT/SIGTERM) also interrupts waiting for a client and pacing; the stream then ends with
+    // an end-of-stream message so that the client finishes instead of reconnecting.
+    std::atomic<bool> finished{false};
+    std::thread watcher([&] {
+        while (!finished.load()) {
+            if (request.stop_requested && request.stop_requested->load()) {
+                server.request_stop();
+                return;
+            }
+            std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+    });
+    struct JoinAtExit {
+        std::atomic<bool>& finished;
+        std::thread& thread;
+        ~JoinAtExit() {
+            finished = true;
+            if (thread.joinable()) thread.join();
+        }
+    } join_at_exit{finished, watcher};
 
     ReplayReport report;
     bool configured = false;
@@ -82,9 +104,11 @@ ReplayReport replay_to_tcp(const ReplayRequest& request) {
                           ? request.samples
                           : std::max(2, static_cast<int>(frame.meta.inscribed_range_m() / frame.meta.resolution_m_per_px));
             server.set_config(io::stream_config_for_image(frame.meta, spokes, samples, request.input));
-            if (!server.wait_for_client(request.client_wait_s))
+            if (!server.wait_for_client(request.client_wait_s)) {
+                if (request.stop_requested && request.stop_requested->load()) break;
                 throw io::InputError(fmt::format("{}: no client connected within {} s", request.listen,
                                                  request.client_wait_s));
+            }
             configured = true;
         }
         server.send(io::image_to_spokes(frame, spokes, samples));

@@ -41,8 +41,10 @@ const char* stage_name(Stage stage) {
         case Stage::Decode: return "decode";
         case Stage::Overlap: return "overlap";
         case Stage::Features: return "features";
+        case Stage::SurfacePoints: return "surface_points";
         case Stage::Descriptor: return "descriptor";
         case Stage::Registration: return "registration";
+        case Stage::MapPoints: return "map_points";
         case Stage::Output: return "output";
         case Stage::Count: break;
     }

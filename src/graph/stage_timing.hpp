@@ -30,7 +30,7 @@ private:
 };
 
 /// The stages a frame passes, in order.
-enum class Stage : int { Read, Decode, Overlap, Features, Descriptor, Registration, Output, Count };
+enum class Stage : int { Read, Decode, Overlap, Features, SurfacePoints, Descriptor, Registration, MapPoints, Output, Count };
 constexpr int kStageCount = static_cast<int>(Stage::Count);
 const char* stage_name(Stage stage);
 

@@ -2,9 +2,25 @@
 
 #include <fmt/format.h>
 
+#include <cstring>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 
 namespace lodestar::io {
+
+std::optional<PngHeader> parse_png_header(const std::uint8_t* data, std::size_t size) {
+    static const std::uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+    if (data == nullptr || size < 26) return std::nullopt;
+    if (std::memcmp(data, signature, 8) != 0 || std::memcmp(data + 12, "IHDR", 4) != 0) return std::nullopt;
+    auto be32 = [&](std::size_t at) {
+        return (std::uint32_t(data[at]) << 24) | (std::uint32_t(data[at + 1]) << 16) |
+               (std::uint32_t(data[at + 2]) << 8) | std::uint32_t(data[at + 3]);
+    };
+    const std::uint32_t width = be32(16), height = be32(20);
+    constexpr auto kIntMax = static_cast<std::uint32_t>(std::numeric_limits<int>::max());
+    if (width > kIntMax || height > kIntMax) return std::nullopt;
+    return PngHeader{static_cast<int>(width), static_cast<int>(height), data[24], data[25]};
+}
 
 RadarFrame decode_source_frame(SourceFrame&& in) {
     RadarFrame out;
@@ -16,6 +32,21 @@ RadarFrame decode_source_frame(SourceFrame&& in) {
     out.origin = std::move(in.origin);
     if (!in.error.empty()) throw InputError(fmt::format("{}: {}", out.origin, in.error));
     if (!in.encoded.empty()) {
+        // The header first: decoding a hostile image could otherwise claim gigabytes before any check.
+        const auto header = parse_png_header(in.encoded.data(), in.encoded.size());
+        if (!header) throw InputError(fmt::format("{}: not a readable PNG image (no PNG header)", out.origin));
+        if (header->colour_type != 0 || header->bit_depth != 8)
+            throw InputError(fmt::format("{}: image is not 8-bit single-channel (PNG bit depth {}, colour type {})",
+                                         out.origin, header->bit_depth, header->colour_type));
+        if (header->width != header->height)
+            throw InputError(fmt::format("{}: image is {}x{}, expected square", out.origin, header->width,
+                                         header->height));
+        if (out.meta.image_size_px > 0 && header->width != out.meta.image_size_px)
+            throw InputError(fmt::format("{}: image is {}x{}, metadata says {}x{}", out.origin, header->width,
+                                         header->height, out.meta.image_size_px, out.meta.image_size_px));
+        if (header->width <= 0 || header->width > kMaxImageSizePx)
+            throw InputError(fmt::format("{}: image is {}x{}, outside 1..{} pixels a side", out.origin,
+                                         header->width, header->height, kMaxImageSizePx));
         cv::Mat buffer(1, static_cast<int>(in.encoded.size()), CV_8UC1, in.encoded.data());
         cv::Mat image;
         try {

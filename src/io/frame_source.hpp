@@ -57,8 +57,24 @@ public:
     virtual void request_stop() {}
 };
 
+/// Largest side of a Cartesian image decode_source_frame accepts when the metadata do not give the size (pixels).
+inline constexpr int kMaxImageSizePx = 16384;
+
+/// The header fields of a PNG image, read from its first 26 bytes (signature and IHDR) without decoding it.
+struct PngHeader {
+    int width = 0;
+    int height = 0;
+    int bit_depth = 0;
+    int colour_type = 0;  ///< 0 grey, 2 RGB, 3 palette, 4 grey + alpha, 6 RGBA
+};
+/// Parses the PNG signature and IHDR chunk at the start of `data`; nothing when `data` does not start with
+/// them (or a dimension does not fit an int).
+std::optional<PngHeader> parse_png_header(const std::uint8_t* data, std::size_t size);
+
 /// Decodes a source frame into a radar frame. Throws InputError naming the origin on a bad PNG or a size that
-/// disagrees with the metadata.
+/// disagrees with the metadata. Encoded bytes must be a PNG; its header is checked (8-bit grey, square, the size
+/// of the metadata or at most kMaxImageSizePx) before any pixel is decoded, which bounds the memory a hostile
+/// file can claim.
 RadarFrame decode_source_frame(SourceFrame&& source_frame);
 
 }  // namespace lodestar::io

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
+#include <iterator>
 #include <limits>
 #include <numbers>
 #include <opencv2/imgcodecs.hpp>
@@ -84,17 +85,39 @@ OxfordPolarScan decode_oxford_polar(const cv::Mat& raw, const std::string& origi
     return scan;
 }
 
+OxfordPolarScan decode_oxford_polar_png(const std::uint8_t* data, std::size_t size, const std::string& origin,
+                                        const OxfordPolarOptions& options) {
+    // The header first, so that a hostile file cannot make the decoder claim gigabytes.
+    const auto header = parse_png_header(data, size);
+    if (!header) throw InputError(fmt::format("{}: not a readable PNG (truncated or corrupt?)", origin));
+    if (header->colour_type != 0 || header->bit_depth != 8)
+        throw InputError(fmt::format("{}: polar scan is not 8-bit single-channel (PNG bit depth {}, colour type {})",
+                                     origin, header->bit_depth, header->colour_type));
+    if (header->width <= 0 || header->height <= 0 || header->width > kMaxOxfordPolarColumns ||
+        header->height > kMaxOxfordPolarRows)
+        throw InputError(fmt::format("{}: polar scan is {}x{} pixels, outside 1..{} columns and 1..{} rows", origin,
+                                     header->width, header->height, kMaxOxfordPolarColumns, kMaxOxfordPolarRows));
+    if (size > static_cast<std::size_t>(std::numeric_limits<int>::max()))
+        throw InputError(fmt::format("{}: file too large", origin));
+    const cv::Mat buffer(1, static_cast<int>(size), CV_8UC1, const_cast<std::uint8_t*>(data));
+    cv::Mat raw;
+    try {
+        raw = cv::imdecode(buffer, cv::IMREAD_UNCHANGED);
+    } catch (const cv::Exception& e) {
+        throw InputError(fmt::format("{}: cannot decode PNG: {}", origin, e.what()));
+    }
+    if (raw.empty()) throw InputError(fmt::format("{}: not a readable PNG (truncated or corrupt?)", origin));
+    return decode_oxford_polar(raw, origin, options);
+}
+
 OxfordPolarScan read_oxford_polar(const fs::path& path, const OxfordPolarOptions& options) {
     std::error_code ec;
     if (!fs::is_regular_file(path, ec)) throw InputError(fmt::format("{}: file not found", path.string()));
-    cv::Mat raw;
-    try {
-        raw = cv::imread(path.string(), cv::IMREAD_UNCHANGED);
-    } catch (const cv::Exception& e) {
-        throw InputError(fmt::format("{}: cannot decode PNG: {}", path.string(), e.what()));
-    }
-    if (raw.empty()) throw InputError(fmt::format("{}: not a readable PNG (truncated or corrupt?)", path.string()));
-    return decode_oxford_polar(raw, path.string(), options);
+    std::ifstream in(path, std::ios::binary);
+    if (!in) throw InputError(fmt::format("{}: cannot open file", path.string()));
+    std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    if (in.bad()) throw InputError(fmt::format("{}: read error", path.string()));
+    return decode_oxford_polar_png(bytes.data(), bytes.size(), path.string(), options);
 }
 
 bool is_oxford_dir(const fs::path& dir) {

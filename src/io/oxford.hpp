@@ -37,6 +37,13 @@ struct OxfordPolarScan {
 /// Throws InputError naming the file (and row) for an unreadable/truncated PNG, a wrong type or width, an encoder
 /// count outside [0, encoder_size) or spoke times that go backwards.
 OxfordPolarScan read_oxford_polar(const std::filesystem::path& path, const OxfordPolarOptions& options = {});
+/// Largest polar scan accepted (rows = spokes, columns = 11 metadata columns + range bins); Oxford is 400 x 3779.
+inline constexpr int kMaxOxfordPolarRows = 16384;
+inline constexpr int kMaxOxfordPolarColumns = 11 + 16384;
+/// Same from the PNG bytes of the file (`origin` names it in messages). The PNG header is checked (8-bit grey,
+/// at most kMaxOxfordPolarRows x kMaxOxfordPolarColumns) before decoding.
+OxfordPolarScan decode_oxford_polar_png(const std::uint8_t* data, std::size_t size, const std::string& origin,
+                                        const OxfordPolarOptions& options = {});
 /// Same from an already decoded image (`origin` names it in messages).
 OxfordPolarScan decode_oxford_polar(const cv::Mat& raw, const std::string& origin,
                                     const OxfordPolarOptions& options = {});

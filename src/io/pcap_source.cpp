@@ -4,6 +4,7 @@
 #include <pcap/pcap.h>
 
 #include <algorithm>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 
@@ -129,6 +130,13 @@ std::optional<UdpDatagram> Ipv4UdpExtractor::add(const std::uint8_t* ip, std::si
         pending_.erase(it);
         return std::nullopt;
     }
+    // A datagram has at most 65,535 / 8 fragments; more pieces are repeats, which would grow memory and the
+    // coverage test below without bound.
+    if (p.pieces.size() >= kMaxIpDatagram / 8 + 1) {
+        ++problems_["ip_fragment_too_many"];
+        pending_.erase(it);
+        return std::nullopt;
+    }
     if (p.data.size() < end) p.data.resize(end);
     std::memcpy(p.data.data() + offset, payload, payload_size);
     p.pieces.emplace_back(offset, end);
@@ -151,6 +159,27 @@ PcapUdpReader::PcapUdpReader(const std::string& path, std::optional<Ipv4Endpoint
     char error[PCAP_ERRBUF_SIZE] = {0};
     pcap_t* p = pcap_open_offline_with_tstamp_precision(path.c_str(), PCAP_TSTAMP_PRECISION_NANO, error);
     if (p == nullptr) throw InputError(fmt::format("{}: cannot read as pcap/pcapng: {}", path, error));
+    adopt(p);
+}
+
+PcapUdpReader::PcapUdpReader(std::vector<std::uint8_t> bytes, const std::string& origin,
+                             std::optional<Ipv4Endpoint> filter)
+    : path_(origin), filter_(filter), memory_(std::move(bytes)) {
+    if (memory_.empty()) throw InputError(fmt::format("{}: cannot read as pcap/pcapng: empty file", origin));
+    // libpcap reads through stdio; fmemopen gives it a FILE over the bytes, closed by pcap_close.
+    FILE* file = fmemopen(memory_.data(), memory_.size(), "rb");
+    if (file == nullptr) throw InputError(fmt::format("{}: cannot read as pcap/pcapng: fmemopen failed", origin));
+    char error[PCAP_ERRBUF_SIZE] = {0};
+    pcap_t* p = pcap_fopen_offline_with_tstamp_precision(file, PCAP_TSTAMP_PRECISION_NANO, error);
+    if (p == nullptr) {
+        std::fclose(file);
+        throw InputError(fmt::format("{}: cannot read as pcap/pcapng: {}", origin, error));
+    }
+    adopt(p);
+}
+
+void PcapUdpReader::adopt(void* handle) {
+    auto* p = static_cast<pcap_t*>(handle);
     pcap_ = p;
     link_type_ = pcap_datalink(p);
     switch (link_type_) {
@@ -167,7 +196,7 @@ PcapUdpReader::PcapUdpReader(const std::string& path, std::optional<Ipv4Endpoint
             pcap_close(p);
             pcap_ = nullptr;
             throw InputError(
-                fmt::format("{}: unsupported link type {} ({})", path, link_type_,
+                fmt::format("{}: unsupported link type {} ({})", path_, link_type_,
                             pcap_datalink_val_to_name(link_type_) ? pcap_datalink_val_to_name(link_type_) : "unknown"));
     }
 }

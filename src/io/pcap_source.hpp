@@ -71,6 +71,9 @@ public:
     /// Throws InputError when the file cannot be opened or its link type is not supported.
     /// `filter`: only datagrams to this destination (address, and port when non-zero) are returned.
     explicit PcapUdpReader(const std::string& path, std::optional<Ipv4Endpoint> filter = std::nullopt);
+    /// Same over the bytes of a capture held in memory (kept by the reader); `origin` names it in messages.
+    PcapUdpReader(std::vector<std::uint8_t> bytes, const std::string& origin,
+                  std::optional<Ipv4Endpoint> filter = std::nullopt);
     ~PcapUdpReader();
     PcapUdpReader(const PcapUdpReader&) = delete;
     PcapUdpReader& operator=(const PcapUdpReader&) = delete;
@@ -85,6 +88,8 @@ public:
     const std::string& path() const { return path_; }
 
 private:
+    void adopt(void* handle);  // takes a pcap_t*, checks its link type (closing it and throwing when unsupported)
+
     std::string path_;
     void* pcap_ = nullptr;  // pcap_t*
     int link_type_ = 0;
@@ -92,6 +97,7 @@ private:
     Ipv4UdpExtractor extractor_;
     std::uint64_t packets_ = 0;
     std::map<std::string, std::uint64_t> problems_;
+    std::vector<std::uint8_t> memory_;  // the capture bytes of the in-memory constructor (read by pcap_)
 };
 
 /// True when the file starts with a pcap or pcapng magic number.

@@ -169,7 +169,7 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
             double newest = -std::numeric_limits<double>::infinity();
             for (int i = 0; i < n; ++i)
                 if (filled_[i]) newest = std::max(newest, times_[i]);
-            if (filled_count_ > 0 && !publish(out, newest)) ++counters_.other["period_frame_below_coverage"];
+            if (filled_count_ > 0 && !publish(out, newest)) ++counters_.dropped["period_frame_below_coverage"];
             const double k = std::floor((spoke.time_s - next_publish_s_) / options_.publish_period_s) + 1.0;
             next_publish_s_ += k * options_.publish_period_s;
         }

@@ -53,7 +53,9 @@ public:
     /// Drops the open revolution (e.g. after a reconnect), counted with `reason`.
     void restart(const std::string& reason);
 
-    /// Published frames, dropped revolutions (reason -> count) and spoke-level events in `other`:
+    /// Published frames (`frames_read`), frames never published in `dropped` (reason -> count:
+    /// revolution_below_coverage, revolution_timeout, revolution_incomplete_at_end, geometry_change, the reason
+    /// given to restart(), period_frame_below_coverage) and spoke-level events in `other`:
     /// duplicate_spoke, out_of_order_spoke, late_spoke, repeated_angle, missing_spokes, geometry_change,
     /// bad_spoke, spokes_received.
     const SourceCounters& counters() const { return counters_; }

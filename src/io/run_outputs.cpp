@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "io/atomic_file.hpp"
 #include "io/frame_source.hpp"
@@ -66,10 +67,38 @@ void RunOutputs::add_map_points(const std::vector<Eigen::Vector2d>& points_world
     for (const auto& p : points_world) map_.add(p, 1.0f);
 }
 
-void RunOutputs::finish(const Trajectory* ground_truth, PlotOptions plot, const nlohmann::json& summary,
-                        const std::string& config_yaml) {
-    write_tum(path("trajectory.tum"), trajectory_);
-    write_kitti(path("trajectory.kitti"), trajectory_, path("trajectory.times.txt"));
+namespace {
+/// A binary PCD file of x, y, z = 0, intensity.
+std::string pcd_binary(const std::vector<Eigen::Vector3f>& xyi) {
+    std::string out = fmt::format(
+        "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z intensity\nSIZE 4 4 4 4\n"
+        "TYPE F F F F\nCOUNT 1 1 1 1\nWIDTH {}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {}\nDATA binary\n",
+        xyi.size(), xyi.size());
+    const std::size_t header = out.size();
+    out.resize(header + xyi.size() * 16);
+    char* p = out.data() + header;
+    for (const auto& v : xyi) {
+        const float fields[4] = {v.x(), v.y(), 0.0f, v.z()};
+        std::memcpy(p, fields, sizeof fields);  // PCD binary is the host's little-endian float layout
+        p += sizeof fields;
+    }
+    return out;
+}
+}  // namespace
+
+std::vector<std::string> RunOutputs::finish(const Trajectory* ground_truth, PlotOptions plot, nlohmann::json summary,
+                                            const std::string& config_yaml,
+                                            const std::vector<std::string>& earlier_errors) {
+    std::vector<std::string> errors;
+    auto attempt = [&](auto&& write) {
+        try {
+            write();
+        } catch (const std::exception& e) {
+            errors.push_back(e.what());
+        }
+    };
+    attempt([&] { write_tum(path("trajectory.tum"), trajectory_); });
+    attempt([&] { write_kitti(path("trajectory.kitti"), trajectory_, path("trajectory.times.txt")); });
 
     // map.pcd: voxel centroids, then PCL's voxel grid (leaf = the map voxel) for a uniform density.
     pcl::PointCloud<pcl::PointXYZI>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZI>);
@@ -89,27 +118,23 @@ void RunOutputs::finish(const Trajectory* ground_truth, PlotOptions plot, const 
         grid.setLeafSize(leaf, leaf, leaf);
         grid.filter(filtered);
     }
-    filtered.width = static_cast<std::uint32_t>(filtered.size());
-    filtered.height = 1;
-    const auto pcd_tmp = path("map.pcd.tmp");
-    if (filtered.empty()) {
-        write_file_atomic(path("map.pcd"),
-                          "# .PCD v0.7 - Point Cloud Data file format\nVERSION 0.7\nFIELDS x y z intensity\n"
-                          "SIZE 4 4 4 4\nTYPE F F F F\nCOUNT 1 1 1 1\nWIDTH 0\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\n"
-                          "POINTS 0\nDATA ascii\n");
-    } else {
-        if (pcl::io::savePCDFileBinary(pcd_tmp.string(), filtered) != 0)
-            throw std::runtime_error(fmt::format("{}: cannot write", pcd_tmp.string()));
-        std::filesystem::rename(pcd_tmp, path("map.pcd"));
-    }
+    std::vector<Eigen::Vector3f> map_points;
+    map_points.reserve(filtered.size());
+    for (const auto& p : filtered) map_points.emplace_back(p.x, p.y, p.intensity);
+    // Written through write_file_atomic (not PCL's writer) so that a full disk gives a named error and no half file.
+    attempt([&] { write_file_atomic(path("map.pcd"), pcd_binary(map_points)); });
 
     if (!trajectory_.empty()) {
         plot.map_points_world.reserve(filtered.size());
         for (const auto& p : filtered) plot.map_points_world.emplace_back(p.x, p.y);
-        write_trajectory_plot(path("trajectory.png"), trajectory_, ground_truth, plot);
+        attempt([&] { write_trajectory_plot(path("trajectory.png"), trajectory_, ground_truth, plot); });
     }
-    write_file_atomic(path("summary.json"), summary.dump(2) + "\n");
-    write_file_atomic(path("config.yaml"), config_yaml);
+    attempt([&] { write_file_atomic(path("config.yaml"), config_yaml); });
+    std::vector<std::string> all = earlier_errors;
+    all.insert(all.end(), errors.begin(), errors.end());
+    summary["output_errors"] = all;
+    attempt([&] { write_file_atomic(path("summary.json"), summary.dump(2) + "\n"); });
+    return errors;
 }
 
 }  // namespace lodestar::io

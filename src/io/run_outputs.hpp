@@ -6,7 +6,9 @@
 //   trajectory.png                    plot of the estimate (and the ground truth where known)
 //   summary.json                      counts, timing, memory, evaluation, effective configuration
 //   config.yaml                       the effective configuration, to repeat the run
-// Every file is written to a temporary name and renamed, so a reader never sees a torn file.
+// Every file is written to a temporary name and renamed, so a reader never sees a torn file; a file that cannot be
+// written (disk full) is absent rather than half written. frames.csv and skipped_frames.txt are written line by
+// line during the run by graph::run_job (io::LineFile).
 #include <Eigen/Core>
 #include <cstdint>
 #include <filesystem>
@@ -52,11 +54,13 @@ public:
     void add_map_points(const std::vector<Eigen::Vector2d>& points_world);
     const Trajectory& trajectory() const { return trajectory_; }
 
-    /// Writes map.pcd, trajectory.png, summary.json, config.yaml and commits the trajectory files.
-    /// Throws std::runtime_error naming the file on a write failure (e.g. disk full).
+    /// Writes the trajectory files, map.pcd, trajectory.png, config.yaml and, last, summary.json (with
+    /// "output_errors": `earlier_errors` followed by the failures here). Every file is attempted even when an
+    /// earlier one failed; returns the failures, one line each naming the file (empty: all written).
     /// `plot` carries the title and, with ground truth, the alignment and per-pose errors; the map is added here.
-    void finish(const Trajectory* ground_truth, PlotOptions plot, const nlohmann::json& summary,
-                const std::string& config_yaml);
+    std::vector<std::string> finish(const Trajectory* ground_truth, PlotOptions plot, nlohmann::json summary,
+                                    const std::string& config_yaml,
+                                    const std::vector<std::string>& earlier_errors = {});
 
     const std::filesystem::path& dir() const { return dir_; }
     std::filesystem::path path(const std::string& name) const { return dir_ / name; }

@@ -21,6 +21,8 @@ namespace {
 
 constexpr std::uint32_t kMaxAzimuthBins = 1u << 20;
 constexpr std::int32_t kNoAcquisition = std::numeric_limits<std::int32_t>::min();
+/// Largest |base time| of an azimuth_times.bin record: year 2255 in microseconds, far from int64 overflow.
+constexpr std::int64_t kMaxAzimuthBaseUs = std::int64_t{9'000'000'000} * 1'000'000;
 
 std::string_view trim(std::string_view s) {
     const auto first = s.find_first_not_of(" \t\r\n");
@@ -163,24 +165,66 @@ std::string sequence_meta_to_yaml(const RadarMeta& meta) {
 std::optional<std::pair<int, int>> read_png_size(const fs::path& png) {
     std::ifstream in(png, std::ios::binary);
     if (!in) return std::nullopt;
-    unsigned char header[24];
+    std::uint8_t header[26];
     if (!in.read(reinterpret_cast<char*>(header), sizeof header)) return std::nullopt;
-    static const unsigned char signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-    if (std::memcmp(header, signature, 8) != 0 || std::memcmp(header + 12, "IHDR", 4) != 0) return std::nullopt;
-    auto be32 = [&](int at) {
-        return static_cast<int>((std::uint32_t(header[at]) << 24) | (std::uint32_t(header[at + 1]) << 16) |
-                                (std::uint32_t(header[at + 2]) << 8) | std::uint32_t(header[at + 3]));
-    };
-    return std::make_pair(be32(16), be32(20));
+    const auto h = parse_png_header(header, sizeof header);
+    if (!h) return std::nullopt;
+    return std::make_pair(h->width, h->height);
+}
+
+std::optional<TimestampLine> parse_timestamp_line(std::string_view line, const std::string& where,
+                                                  std::optional<double> previous_stamp_s) {
+    const std::string_view text = trim(line);
+    if (text.empty()) return std::nullopt;
+    const auto sep = text.find_first_of(" \t");
+    if (sep == std::string_view::npos)
+        throw InputError(fmt::format("{}: expected '<unix seconds>\\t<sequence number>'", where));
+    const std::string_view stamp_text = text.substr(0, sep);
+    const std::string_view number = trim(text.substr(sep + 1));
+    double stamp = 0.0;
+    const auto [ptr, ec] = std::from_chars(stamp_text.data(), stamp_text.data() + stamp_text.size(), stamp);
+    if (ec != std::errc() || ptr != stamp_text.data() + stamp_text.size() || !std::isfinite(stamp))
+        throw InputError(fmt::format("{}: timestamp '{}' is not a number", where, stamp_text));
+    if (number.empty() || number.find_first_not_of("0123456789") != std::string_view::npos || number.size() > 18)
+        throw InputError(fmt::format("{}: sequence number '{}' is not a non-negative integer", where, number));
+    if (previous_stamp_s && !(stamp > *previous_stamp_s))
+        throw InputError(fmt::format("{}: timestamp {} does not increase (previous {:.6f})", where, stamp_text,
+                                     *previous_stamp_s));
+    TimestampLine out;
+    out.stamp_s = stamp;
+    out.number_text = std::string(number);
+    std::from_chars(number.data(), number.data() + number.size(), out.number);
+    return out;
+}
+
+std::vector<TimestampLine> parse_timestamps(std::string_view text, const std::string& origin) {
+    std::vector<TimestampLine> out;
+    std::size_t pos = 0;
+    std::uint64_t line_number = 0;
+    while (pos < text.size()) {
+        std::size_t end = text.find('\n', pos);
+        if (end == std::string_view::npos) end = text.size();
+        ++line_number;
+        const std::optional<double> previous =
+            out.empty() ? std::nullopt : std::optional<double>(out.back().stamp_s);
+        if (auto entry = parse_timestamp_line(text.substr(pos, end - pos), fmt::format("{}:{}", origin, line_number),
+                                              previous))
+            out.push_back(std::move(*entry));
+        pos = end + 1;
+    }
+    return out;
 }
 
 // ---------------------------------------------------------------------------------------------------------------
 // Reader
 
-/// Reads azimuth_times.bin record by record, alongside timestamp.txt.
-struct SequenceReader::AzimuthReader {
-    fs::path path;
-    std::ifstream in;
+namespace {
+
+/// Reads azimuth_times.bin record by record from any stream, alongside timestamp.txt.
+struct AzimuthRecords {
+    std::unique_ptr<std::istream> in_stream;
+    std::istream& in;
+    std::string origin;
     std::uint64_t offset = 0;
     bool has_pending = false;
     std::uint64_t pending_number = 0;
@@ -188,11 +232,12 @@ struct SequenceReader::AzimuthReader {
     std::uint32_t pending_bins = 0;
     std::uint64_t unmatched = 0;
 
-    explicit AzimuthReader(fs::path p) : path(std::move(p)), in(path, std::ios::binary) {
-        if (!in) throw InputError(fmt::format("{}: cannot open file", path.string()));
+    AzimuthRecords(std::unique_ptr<std::istream> stream, std::string name)
+        : in_stream(std::move(stream)), in(*in_stream), origin(std::move(name)) {
+        if (!in) throw InputError(fmt::format("{}: cannot open file", origin));
         char magic[8];
         if (!in.read(magic, 8) || std::memcmp(magic, kAzimuthTimesMagic, 8) != 0)
-            throw InputError(fmt::format("{}: not an azimuth times file (expected magic '{}')", path.string(),
+            throw InputError(fmt::format("{}: not an azimuth times file (expected magic '{}')", origin,
                                          kAzimuthTimesMagic));
         offset = 8;
         read_header();
@@ -207,13 +252,17 @@ struct SequenceReader::AzimuthReader {
             return;
         }
         if (got != static_cast<std::streamsize>(sizeof h))
-            throw InputError(fmt::format("{}: byte {}: truncated record header", path.string(), offset));
+            throw InputError(fmt::format("{}: byte {}: truncated record header", origin, offset));
         pending_number = get_le(h, 8);
         pending_base_us = static_cast<std::int64_t>(get_le(h + 8, 8));
         pending_bins = static_cast<std::uint32_t>(get_le(h + 16, 4));
         if (pending_bins == 0 || pending_bins > kMaxAzimuthBins)
-            throw InputError(fmt::format("{}: byte {}: implausible bin count {}", path.string(), offset,
-                                         pending_bins));
+            throw InputError(fmt::format("{}: byte {}: implausible bin count {}", origin, offset, pending_bins));
+        // The writer stores stamps rounded to the microsecond from finite UNIX times; a base this far out is
+        // damage, and base + offset would overflow.
+        if (pending_base_us < -kMaxAzimuthBaseUs || pending_base_us > kMaxAzimuthBaseUs)
+            throw InputError(fmt::format("{}: byte {}: implausible base time {} us", origin, offset + 8,
+                                         pending_base_us));
         has_pending = true;
     }
 
@@ -229,8 +278,7 @@ struct SequenceReader::AzimuthReader {
         if (!has_pending || pending_number != number) return std::nullopt;
         std::vector<unsigned char> raw(static_cast<std::size_t>(pending_bins) * 4);
         if (!in.read(reinterpret_cast<char*>(raw.data()), static_cast<std::streamsize>(raw.size())))
-            throw InputError(fmt::format("{}: byte {}: truncated record of image {}", path.string(), offset + 20,
-                                         number));
+            throw InputError(fmt::format("{}: byte {}: truncated record of image {}", origin, offset + 20, number));
         AzimuthTimes t;
         t.time_s.resize(pending_bins);
         for (std::uint32_t i = 0; i < pending_bins; ++i) {
@@ -243,6 +291,22 @@ struct SequenceReader::AzimuthReader {
         return t;
     }
 };
+
+}  // namespace
+
+struct SequenceReader::AzimuthReader : AzimuthRecords {
+    explicit AzimuthReader(const fs::path& path)
+        : AzimuthRecords(std::make_unique<std::ifstream>(path, std::ios::binary), path.string()) {}
+};
+
+std::vector<std::optional<AzimuthTimes>> parse_azimuth_times(std::string_view bytes, const std::string& origin,
+                                                             const std::vector<std::uint64_t>& numbers) {
+    AzimuthRecords records(std::make_unique<std::istringstream>(std::string(bytes)), origin);
+    std::vector<std::optional<AzimuthTimes>> out;
+    out.reserve(numbers.size());
+    for (const std::uint64_t number : numbers) out.push_back(records.take(number));
+    return out;
+}
 
 SequenceReader::SequenceReader(fs::path dir, const MetaOverrides& overrides) : paths_{std::move(dir)} {
     const std::string seq_name = paths_.root.string();
@@ -342,27 +406,14 @@ std::optional<SourceFrame> SequenceReader::next() {
         if (!text.empty()) break;
     }
     const std::string where = fmt::format("{}:{}", paths_.timestamps().string(), line_number_);
-    const auto sep = text.find_first_of(" \t");
-    if (sep == std::string_view::npos)
-        throw InputError(fmt::format("{}: expected '<unix seconds>\\t<sequence number>'", where));
-    const std::string_view stamp_text = text.substr(0, sep);
-    const std::string_view number = trim(text.substr(sep + 1));
-    double stamp = 0.0;
-    const auto [ptr, ec] = std::from_chars(stamp_text.data(), stamp_text.data() + stamp_text.size(), stamp);
-    if (ec != std::errc() || ptr != stamp_text.data() + stamp_text.size() || !std::isfinite(stamp))
-        throw InputError(fmt::format("{}: timestamp '{}' is not a number", where, stamp_text));
-    if (number.empty() || number.find_first_not_of("0123456789") != std::string_view::npos || number.size() > 18)
-        throw InputError(fmt::format("{}: sequence number '{}' is not a non-negative integer", where, number));
-    if (last_stamp_s_ && !(stamp > *last_stamp_s_))
-        throw InputError(fmt::format("{}: timestamp {} does not increase (previous {:.6f})", where, stamp_text,
-                                     *last_stamp_s_));
-    last_stamp_s_ = stamp;
+    const std::optional<TimestampLine> entry = parse_timestamp_line(text, where, last_stamp_s_);
+    last_stamp_s_ = entry->stamp_s;
 
     SourceFrame frame;
     frame.seq = next_seq_++;
-    frame.stamp_s = stamp;
-    std::from_chars(number.data(), number.data() + number.size(), frame.source_index);
-    const fs::path image_path = paths_.image(std::string(number));
+    frame.stamp_s = entry->stamp_s;
+    frame.source_index = entry->number;
+    const fs::path image_path = paths_.image(entry->number_text);
     frame.origin = image_path.string();
     frame.meta = meta_;
     if (azimuth_) {

@@ -15,6 +15,8 @@
 #include <mutex>
 #include <optional>
 #include <string>
+#include <string_view>
+#include <vector>
 
 #include "io/atomic_file.hpp"
 #include "io/frame_source.hpp"
@@ -59,7 +61,22 @@ std::vector<std::string> parse_sequence_meta(const std::string& yaml_text, const
 /// meta.yaml text of `meta` (lossless: numbers in shortest round-trip form).
 std::string sequence_meta_to_yaml(const RadarMeta& meta);
 
-/// Reads the width and height from a PNG file's header (first 24 bytes) without decoding it.
+/// One data line of timestamp.txt.
+struct TimestampLine {
+    double stamp_s = 0.0;     ///< UNIX seconds
+    std::uint64_t number = 0;  ///< the sequence number
+    std::string number_text;   ///< the sequence number as written (names radar/images/<number_text>.png)
+};
+/// Parses one line of timestamp.txt ("<unix seconds>\t<sequence number>", blanks around allowed); nothing for a
+/// blank line. `where` names file and line in messages ("SEQ/radar/timestamp.txt:12"); when `previous_stamp_s` is
+/// given the stamp must exceed it. Throws InputError on a malformed line or a stamp that does not increase.
+std::optional<TimestampLine> parse_timestamp_line(std::string_view line, const std::string& where,
+                                                  std::optional<double> previous_stamp_s = std::nullopt);
+/// Parses a whole timestamp.txt text line by line as SequenceReader does (stamps strictly increasing);
+/// `origin` names the file in messages.
+std::vector<TimestampLine> parse_timestamps(std::string_view text, const std::string& origin);
+
+/// Reads the width and height from a PNG file's header (first 26 bytes) without decoding it.
 std::optional<std::pair<int, int>> read_png_size(const std::filesystem::path& png);
 
 /// Streams a sequence lazily: timestamp.txt is read line by line, each PNG's bytes only in next() (decoding is
@@ -146,5 +163,12 @@ private:
 
 /// Magic bytes at the start of radar/azimuth_times.bin (format version 1).
 inline constexpr char kAzimuthTimesMagic[9] = "LSAZTIM1";
+
+/// Reads an azimuth_times.bin held in memory as SequenceReader reads the file: for each image number of
+/// `numbers` (in stream order), its record when the next record is it, else nothing (lower-numbered records are
+/// skipped). `origin` names the file in messages. Throws InputError on a bad magic, a truncated record, an
+/// implausible bin count or base time.
+std::vector<std::optional<AzimuthTimes>> parse_azimuth_times(std::string_view bytes, const std::string& origin,
+                                                             const std::vector<std::uint64_t>& numbers);
 
 }  // namespace lodestar::io

@@ -83,10 +83,14 @@ bool SpokeServer::wait_for_client(double timeout_s) {
     return false;
 }
 
-bool SpokeServer::write_all(const std::vector<std::uint8_t>& bytes) {
+bool SpokeServer::write_all(const std::vector<std::uint8_t>& bytes, bool ignore_stop, double deadline_s) {
     std::size_t at = 0;
     while (client_ >= 0 && at < bytes.size()) {
-        if (stop_) return false;
+        if (stop_ && !ignore_stop) return false;
+        if (now_s() > deadline_s) {
+            drop_client();
+            return false;
+        }
         pollfd p{client_, POLLOUT, 0};
         const int r = ::poll(&p, 1, 100);
         if (r == 0) continue;
@@ -156,8 +160,8 @@ std::size_t SpokeServer::send(const std::vector<Spoke>& spokes) {
     return delivered;
 }
 
-void SpokeServer::send_end() {
-    if (client_ >= 0) write_all(encode_end_of_stream(next_seq_));
+void SpokeServer::send_end(double timeout_s) {
+    if (client_ >= 0) write_all(encode_end_of_stream(next_seq_), true, now_s() + timeout_s);
     if (client_ >= 0) ::shutdown(client_, SHUT_WR);
     drop_client();
 }

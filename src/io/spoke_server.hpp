@@ -3,6 +3,7 @@
 // a sequence of Cartesian radar images can be replayed as spokes.
 #include <atomic>
 #include <cstdint>
+#include <limits>
 #include <mutex>
 #include <string>
 #include <vector>
@@ -29,7 +30,8 @@ struct SpokeServerOptions {
     int spokes_per_message = 64;         ///< spokes per SPOKES message
 };
 
-/// Serves one client at a time. Not thread-safe except request_stop().
+/// Serves one client at a time. Not thread-safe except request_stop() and the counters (readable from any
+/// thread while another sends, e.g. to watch progress).
 class SpokeServer {
 public:
     /// Binds and listens. Throws InputError when the address cannot be bound.
@@ -50,17 +52,20 @@ public:
     std::size_t send(const std::vector<Spoke>& spokes);
     /// Sends a keep-alive now (if a client is connected).
     void send_keep_alive();
-    /// Sends the end-of-stream message and closes the client connection.
-    void send_end();
-    /// Makes waits return soon (thread-safe).
+    /// Sends the end-of-stream message (even after request_stop(), waiting at most `timeout_s` for the client to
+    /// take it) and closes the client connection.
+    void send_end(double timeout_s = 2.0);
+    /// Makes waits return soon and send() discard what is left (thread-safe).
     void request_stop() { stop_ = true; }
 
-    std::uint64_t spokes_sent() const { return spokes_sent_; }
-    std::uint64_t spokes_discarded() const { return spokes_discarded_; }
-    std::uint64_t clients_served() const { return clients_; }
+    std::uint64_t spokes_sent() const { return spokes_sent_.load(); }
+    std::uint64_t spokes_discarded() const { return spokes_discarded_.load(); }
+    std::uint64_t clients_served() const { return clients_.load(); }
 
 private:
-    bool write_all(const std::vector<std::uint8_t>& bytes);
+    /// Writes everything or drops the client; gives up when stopped (unless `ignore_stop`) or past `deadline_s`.
+    bool write_all(const std::vector<std::uint8_t>& bytes, bool ignore_stop = false,
+                   double deadline_s = std::numeric_limits<double>::infinity());
     void drop_client();
     void pace_until(double spoke_time_s);
 
@@ -71,9 +76,9 @@ private:
     bool have_config_ = false;
     SpokeStreamConfig config_;
     std::uint64_t next_seq_ = 0;
-    std::uint64_t spokes_sent_ = 0;
-    std::uint64_t spokes_discarded_ = 0;
-    std::uint64_t clients_ = 0;
+    std::atomic<std::uint64_t> spokes_sent_{0};
+    std::atomic<std::uint64_t> spokes_discarded_{0};
+    std::atomic<std::uint64_t> clients_{0};
     bool paced_ = false;
     double pace_wall0_ = 0.0;
     double pace_time0_ = 0.0;

@@ -263,10 +263,26 @@ std::optional<SourceFrame> PcapNavicoSource::next() {
         }
         out.clear();
     }
-    if (stop_ || ready_.empty()) return std::nullopt;
+    if (stop_) {
+        discard_at_stop_locked();
+        return std::nullopt;
+    }
+    if (ready_.empty()) return std::nullopt;
     SourceFrame f = std::move(ready_.front());
     ready_.pop_front();
     return f;
+}
+
+void PcapNavicoSource::request_stop() {
+    stop_ = true;
+    std::lock_guard lock(mutex_);
+    discard_at_stop_locked();
+}
+
+void PcapNavicoSource::discard_at_stop_locked() {
+    discarded_at_stop_ += ready_.size();
+    ready_.clear();
+    navico_.restart("revolution_open_at_stop");
 }
 
 RadarMeta PcapNavicoSource::meta() const {
@@ -280,6 +296,10 @@ SourceCounters PcapNavicoSource::counters() const {
     merge(c.other, reader_.problems());
     c.other["pcap_packets"] = reader_.packets_read();
     c.other["udp_other_datagrams"] = other_stream_datagrams_;
+    if (discarded_at_stop_ > 0) {
+        c.frames_read -= discarded_at_stop_;
+        c.dropped["stopped_before_delivery"] += discarded_at_stop_;
+    }
     return c;
 }
 
@@ -306,6 +326,25 @@ NavicoUdpSource::~NavicoUdpSource() {
 void NavicoUdpSource::request_stop() {
     stop_ = true;
     cv_.notify_all();
+    std::lock_guard state(state_mutex_);
+    discard_at_stop_locked();
+}
+
+void NavicoUdpSource::discard_at_stop_locked() {
+    std::deque<Datagram> pending;
+    {
+        std::lock_guard lock(mutex_);
+        pending.swap(queue_);
+        queued_bytes_ = 0;
+    }
+    // What was received is assembled, so that the frames a stop cuts off are counted.
+    std::vector<SourceFrame> out;
+    if (!finished_)
+        for (const auto& d : pending) navico_.add_datagram(d.payload.data(), d.payload.size(), d.arrival_s, out);
+    for (auto& f : out) ready_.push_back(std::move(f));
+    discarded_at_stop_ += ready_.size();
+    ready_.clear();
+    navico_.restart("revolution_open_at_stop");
 }
 
 std::optional<Ipv4Endpoint> NavicoUdpSource::data_endpoint() const {
@@ -380,6 +419,10 @@ void NavicoUdpSource::receive_loop() {
         if (n < 0) continue;
         const double t = wall_time_s();
         std::lock_guard lock(mutex_);
+        if (stop_) {
+            ++receiver_counts_["udp_datagrams_after_stop"];
+            continue;
+        }
         if (static_cast<std::size_t>(n) > buffer.size()) {
             ++receiver_counts_["udp_datagram_truncated"];
             continue;
@@ -390,6 +433,9 @@ void NavicoUdpSource::receive_loop() {
         }
         ++receiver_counts_["udp_datagrams"];
         queue_.push_back({t, std::vector<std::uint8_t>(buffer.begin(), buffer.begin() + n)});
+        queued_bytes_ += static_cast<std::size_t>(n);
+        peak_queue_datagrams_ = std::max(peak_queue_datagrams_, queue_.size());
+        peak_queue_bytes_ = std::max(peak_queue_bytes_, queued_bytes_);
         cv_.notify_all();
     }
     ::close(fd);
@@ -405,7 +451,10 @@ std::optional<SourceFrame> NavicoUdpSource::next() {
     while (true) {
         {
             std::lock_guard state(state_mutex_);
-            if (stop_) return std::nullopt;
+            if (stop_) {
+                discard_at_stop_locked();
+                return std::nullopt;
+            }
             if (!ready_.empty()) {
                 SourceFrame f = std::move(ready_.front());
                 ready_.pop_front();
@@ -421,6 +470,7 @@ std::optional<SourceFrame> NavicoUdpSource::next() {
             if (!queue_.empty()) {
                 d = std::move(queue_.front());
                 queue_.pop_front();
+                queued_bytes_ -= d->payload.size();
             } else if (receiver_done_) {
                 end = true;
             }
@@ -452,6 +502,12 @@ SourceCounters NavicoUdpSource::counters() const {
     std::lock_guard lock(mutex_);
     SourceCounters c = navico_.counters();
     merge(c.other, receiver_counts_);
+    c.other["udp_queue_peak_datagrams"] = peak_queue_datagrams_;
+    c.other["udp_queue_peak_bytes"] = peak_queue_bytes_;
+    if (discarded_at_stop_ > 0) {
+        c.frames_read -= discarded_at_stop_;
+        c.dropped["stopped_before_delivery"] += discarded_at_stop_;
+    }
     return c;
 }
 
@@ -485,12 +541,39 @@ void TcpSpokeSource::request_stop() {
     stop_ = true;
     cv_.notify_all();
     space_cv_.notify_all();
+    std::lock_guard state(state_mutex_);
+    discard_at_stop_locked();
+}
+
+void TcpSpokeSource::discard_at_stop_locked() {
+    std::deque<Event> pending;
+    {
+        std::lock_guard lock(mutex_);
+        pending.swap(events_);
+        queued_spokes_ = 0;
+        queued_bytes_ = 0;
+        space_cv_.notify_all();
+    }
+    // What was received is assembled, so that the frames a stop cuts off are counted.
+    if (!finished_)
+        for (auto& e : pending) handle(e);
+    discarded_at_stop_ += ready_.size();
+    ready_.clear();
+    assembler_.restart("revolution_open_at_stop");
 }
 
 std::optional<SpokeStreamConfig> TcpSpokeSource::config() const {
     std::lock_guard lock(state_mutex_);
     return config_;
 }
+
+namespace {
+std::size_t sample_bytes(const std::vector<Spoke>& spokes) {
+    std::size_t bytes = 0;
+    for (const auto& s : spokes) bytes += s.samples.size();
+    return bytes;
+}
+}  // namespace
 
 bool TcpSpokeSource::push_event(Event&& e) {
     std::unique_lock lock(mutex_);
@@ -501,8 +584,14 @@ bool TcpSpokeSource::push_event(Event&& e) {
     const std::size_t max_events = std::max<std::size_t>(64, bound);
     space_cv_.wait(
         lock, [&] { return stop_ || events_.empty() || (queued_spokes_ + n <= bound && events_.size() < max_events); });
-    if (stop_) return false;
+    if (stop_) {
+        reader_counts_["spokes_received_after_stop"] += n;
+        return false;
+    }
     queued_spokes_ += n;
+    queued_bytes_ += sample_bytes(e.spokes);
+    peak_queued_spokes_ = std::max(peak_queued_spokes_, queued_spokes_);
+    peak_queued_bytes_ = std::max(peak_queued_bytes_, queued_bytes_);
     events_.push_back(std::move(e));
     cv_.notify_all();
     return true;
@@ -685,7 +774,10 @@ std::optional<SourceFrame> TcpSpokeSource::next() {
     while (true) {
         {
             std::lock_guard state(state_mutex_);
-            if (stop_) return std::nullopt;
+            if (stop_) {
+                discard_at_stop_locked();
+                return std::nullopt;
+            }
             if (!ready_.empty()) {
                 SourceFrame f = std::move(ready_.front());
                 ready_.pop_front();
@@ -704,6 +796,7 @@ std::optional<SourceFrame> TcpSpokeSource::next() {
                 e = std::move(events_.front());
                 events_.pop_front();
                 queued_spokes_ -= e->spokes.size();
+                queued_bytes_ -= sample_bytes(e->spokes);
                 space_cv_.notify_all();
             }
         }
@@ -725,6 +818,12 @@ SourceCounters TcpSpokeSource::counters() const {
     SourceCounters c = assembler_.counters();
     merge(c.other, counts_);
     merge(c.other, reader_counts_);
+    c.other["tcp_queue_peak_spokes"] = peak_queued_spokes_;
+    c.other["tcp_queue_peak_bytes"] = peak_queued_bytes_;
+    if (discarded_at_stop_ > 0) {
+        c.frames_read -= discarded_at_stop_;
+        c.dropped["stopped_before_delivery"] += discarded_at_stop_;
+    }
     return c;
 }
 

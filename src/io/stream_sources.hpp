@@ -5,6 +5,14 @@
 //   pcap://PATH[?group=GROUP:PORT&model=...] or a .pcap/.pcapng path   a Navico capture file
 //   tcp://HOST:PORT                                            the lodestar spoke protocol (docs/spoke-protocol.md)
 // Each turns spokes into frames with a RevolutionAssembler.
+//
+// Stop requests (request_stop(), thread-safe, also while next() waits for data): next() returns nothing from then
+// on; frames already assembled but not handed over are counted as dropped "stopped_before_delivery" (and leave
+// `frames_read`), the open revolution as dropped "revolution_open_at_stop". Spokes or datagrams already received
+// are assembled first, so that a stop cuts the stream at a well-defined point: what was received.
+// Overload: tcp:// applies backpressure (reading pauses while its queue is full; nothing is lost, the producer is
+// held back); live UDP drops datagrams beyond its queue ("udp_dropped_queue_full"), and the revolutions they leave
+// too sparse are dropped ("revolution_below_coverage"). Queue high-water marks are reported in `other`.
 #include <atomic>
 #include <condition_variable>
 #include <cstdint>
@@ -58,6 +66,8 @@ public:
     /// Decodes one datagram that arrived at `arrival_s` and appends completed frames to `out`.
     void add_datagram(const std::uint8_t* data, std::size_t size, double arrival_s, std::vector<SourceFrame>& out);
     void finish(std::vector<SourceFrame>& out);
+    /// Drops the open revolution, counted with `reason`.
+    void restart(const std::string& reason) { assembler_.restart(reason); }
     /// Assembler counters plus navico_frames, navico_spokes and decoding problems in `other`.
     SourceCounters counters() const;
     RadarMeta meta() const { return assembler_.meta(); }
@@ -86,18 +96,21 @@ public:
     RadarMeta meta() const override;
     SourceCounters counters() const override;
     std::string describe() const override;
-    void request_stop() override { stop_ = true; }
+    void request_stop() override;
     /// The data group read (known after the first frame).
     std::optional<Ipv4Endpoint> data_endpoint() const;
     const NavicoFrameAssembler& navico() const { return navico_; }
 
 private:
+    void discard_at_stop_locked();
+
     std::string path_;
     PcapUdpReader reader_;
     std::optional<Ipv4Endpoint> endpoint_;
     NavicoFrameAssembler navico_;
     std::deque<SourceFrame> ready_;
     std::uint64_t other_stream_datagrams_ = 0;
+    std::uint64_t discarded_at_stop_ = 0;
     bool done_ = false;
     std::atomic<bool> stop_{false};
     mutable std::mutex mutex_;
@@ -125,6 +138,7 @@ private:
         std::vector<std::uint8_t> payload;
     };
     void receive_loop();
+    void discard_at_stop_locked();  // state_mutex_ held
 
     StreamOptions options_;
     std::optional<Ipv4Endpoint> endpoint_;
@@ -134,6 +148,10 @@ private:
     mutable std::mutex mutex_;  // queue_ and the receiver's state
     mutable std::condition_variable cv_;
     std::deque<Datagram> queue_;
+    std::size_t queued_bytes_ = 0;
+    std::size_t peak_queue_datagrams_ = 0;
+    std::size_t peak_queue_bytes_ = 0;
+    std::uint64_t discarded_at_stop_ = 0;  // under state_mutex_
     bool receiving_ = false;
     bool receiver_done_ = false;
     std::string fatal_;
@@ -154,8 +172,12 @@ public:
     /// after all frames were handed on when the connection could not be re-established.
     std::optional<SourceFrame> next() override;
     RadarMeta meta() const override;
-    /// Assembler counts plus, in `other`: tcp_connections, tcp_disconnects, duplicate_seq, seq_gap_spokes,
-    /// protocol problems (garbage_bytes, bad_checksum, ...).
+    /// Assembler counts plus, in `other`: tcp_connections, tcp_disconnects, tcp_idle_timeouts, duplicate_seq,
+    /// seq_gap_spokes, sequence_restart, protocol problems (protocol_garbage_bytes, protocol_bad_checksum, ...),
+    /// and the queue's high-water marks tcp_queue_peak_spokes and tcp_queue_peak_bytes (spoke samples).
+    /// Reconnection: after a lost connection or tcp_idle_timeout_s of silence the reader reconnects with backoff,
+    /// the stream continuing by sequence number; reconnect_attempts consecutive failures end the stream with an
+    /// InputError (after the frames assembled so far, the open revolution dropped as revolution_incomplete_at_end).
     SourceCounters counters() const override;
     std::string describe() const override;
     void request_stop() override;
@@ -174,6 +196,7 @@ private:
     void reader_loop();
     bool push_event(Event&& e);
     void handle(Event& e);
+    void discard_at_stop_locked();  // state_mutex_ held
 
     std::string host_;
     std::uint16_t port_;
@@ -190,6 +213,10 @@ private:
     std::condition_variable space_cv_;    // queue has room
     std::deque<Event> events_;
     std::size_t queued_spokes_ = 0;
+    std::size_t queued_bytes_ = 0;
+    std::size_t peak_queued_spokes_ = 0;
+    std::size_t peak_queued_bytes_ = 0;
+    std::uint64_t discarded_at_stop_ = 0;  // under state_mutex_
     std::map<std::string, std::uint64_t> reader_counts_;  // reader thread, under mutex_
     std::atomic<bool> stop_{false};
     bool finished_ = false;

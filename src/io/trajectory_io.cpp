@@ -128,9 +128,12 @@ void write_tum(const std::filesystem::path& path, const Trajectory& trajectory) 
 }
 
 Trajectory read_kitti(const std::filesystem::path& poses_path, const std::vector<double>& stamps_s) {
-    const std::string origin = poses_path.string();
+    return parse_kitti(read_text(poses_path), poses_path.string(), stamps_s);
+}
+
+Trajectory parse_kitti(const std::string& text, const std::string& origin, const std::vector<double>& stamps_s) {
     Trajectory out;
-    for_each_data_line(read_text(poses_path), [&](std::string_view line, std::size_t number) {
+    for_each_data_line(text, [&](std::string_view line, std::size_t number) {
         const std::string where = fmt::format("{}:{}", origin, number);
         const auto tokens = split(line, " \t", true);
         if (tokens.size() != 12)
@@ -149,9 +152,12 @@ Trajectory read_kitti(const std::filesystem::path& poses_path, const std::vector
 }
 
 std::vector<double> read_times(const std::filesystem::path& path) {
-    const std::string origin = path.string();
+    return parse_times(read_text(path), path.string());
+}
+
+std::vector<double> parse_times(const std::string& text, const std::string& origin) {
     std::vector<double> out;
-    for_each_data_line(read_text(path), [&](std::string_view line, std::size_t number) {
+    for_each_data_line(text, [&](std::string_view line, std::size_t number) {
         const std::string where = fmt::format("{}:{}", origin, number);
         const auto tokens = split(line, " \t", true);
         if (tokens.size() != 1) throw InputError(fmt::format("{}: expected one time per line", where));
@@ -187,8 +193,10 @@ void write_kitti(const std::filesystem::path& poses_path, const Trajectory& traj
 }
 
 Trajectory read_oxford_radar_odometry(const std::filesystem::path& path, OxfordFrame frame) {
-    const std::string origin = path.string();
-    const std::string text = read_text(path);
+    return parse_oxford_radar_odometry(read_text(path), path.string(), frame);
+}
+
+Trajectory parse_oxford_radar_odometry(const std::string& text, const std::string& origin, OxfordFrame frame) {
     static const char* required[] = {"x", "y", "yaw", "source_radar_timestamp", "destination_radar_timestamp"};
     int column[5] = {-1, -1, -1, -1, -1};
     std::size_t n_columns = 0;

@@ -30,8 +30,12 @@ void write_tum(const std::filesystem::path& path, const Trajectory& trajectory);
 Trajectory read_kitti(const std::filesystem::path& poses_path, const std::vector<double>& stamps_s);
 /// Reads a KITTI pose file, with its stamps from a times file (one number in seconds per line).
 Trajectory read_kitti(const std::filesystem::path& poses_path, const std::filesystem::path& times_path);
+/// Parses KITTI pose text as read_kitti does; `origin` names the source in messages.
+Trajectory parse_kitti(const std::string& text, const std::string& origin, const std::vector<double>& stamps_s);
 /// Reads a times file: one time in seconds per line (blank lines and '#' comments allowed).
 std::vector<double> read_times(const std::filesystem::path& path);
+/// Parses times-file text as read_times does; `origin` names the source in messages.
+std::vector<double> parse_times(const std::string& text, const std::string& origin);
 std::string kitti_to_string(const Trajectory& trajectory);
 std::string times_to_string(const Trajectory& trajectory);
 /// Writes the KITTI pose file atomically (and, when `times_path` is not empty, the times file).
@@ -51,5 +55,8 @@ enum class OxfordFrame {
 /// radar timestamps (microseconds -> seconds). Roll, pitch and z are dropped (planar). A row whose destination is
 /// not the previous row's source is refused.
 Trajectory read_oxford_radar_odometry(const std::filesystem::path& path, OxfordFrame frame = OxfordFrame::Lodestar);
+/// Parses radar_odometry.csv text as read_oxford_radar_odometry does; `origin` names the source in messages.
+Trajectory parse_oxford_radar_odometry(const std::string& text, const std::string& origin,
+                                       OxfordFrame frame = OxfordFrame::Lodestar);
 
 }  // namespace lodestar::io

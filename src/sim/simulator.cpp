@@ -286,7 +286,10 @@ struct SimulatorImpl {
         Simulator::PolarFrame out;
         out.stamp_s = epoch_s + tau_of(a_new);
         out.newest_acquisition = a_new;
-        out.polar = cv::Mat::zeros(kSpokes, samples, CV_8UC1);
+        // A plain constructor, not cv::Mat::zeros: a MatExpr goes through an operation object that OpenCV creates
+        // lazily on first use, whose initialisation (inside uninstrumented OpenCV) ThreadSanitizer reports as a race
+        // when the first frames render on two threads at once.
+        out.polar = cv::Mat(kSpokes, samples, CV_8UC1, cv::Scalar(0));
         out.spoke_time_s.assign(kSpokes, std::numeric_limits<double>::quiet_NaN());
 
         const double rs = geometry.range_step_m;

@@ -68,4 +68,21 @@ PointCloud compensate_motion(const PointCloud& points, const AzimuthTimes& times
     return out;
 }
 
+std::vector<SurfacePoint> compensate_motion(const std::vector<SurfacePoint>& points, const AzimuthTimes& times,
+                                            const RadarMeta& meta, double stamp_s, const BodyVelocity& velocity) {
+    std::vector<SurfacePoint> out = points;
+    for (SurfacePoint& p : out) {
+        double azimuth = std::atan2(p.mean.y(), p.mean.x());
+        if (azimuth < 0.0) azimuth += 2.0 * std::numbers::pi;
+        const std::optional<double> t = acquisition_time(azimuth, times, meta, stamp_s);
+        if (!t) continue;
+        const Pose2 T_stamp_t = integrate(velocity, *t - stamp_s);
+        const Eigen::Matrix2d R = T_stamp_t.rotation();
+        p.mean = T_stamp_t * p.mean;
+        p.normal = R * p.normal;
+        p.covariance = R * p.covariance * R.transpose();
+    }
+    return out;
+}
+
 }  // namespace lodestar

@@ -5,6 +5,7 @@
 #include "model/frame.hpp"
 #include "model/points.hpp"
 #include "model/pose.hpp"
+#include "stages/surface_points.hpp"
 
 namespace lodestar {
 
@@ -32,5 +33,13 @@ std::optional<double> acquisition_time(double azimuth_rad, const AzimuthTimes& t
 /// left as they are. Thread-safe (pure function).
 PointCloud compensate_motion(const PointCloud& points, const AzimuthTimes& times, const RadarMeta& meta,
                              double stamp_s, const BodyVelocity& velocity);
+
+/// De-skews oriented surface points: each mean moves, and its normal and covariance rotate, by the motion at the
+/// acquisition time of the mean's azimuth. To first order in the motion during a sweep this equals de-skewing the
+/// feature points and fitting the surface points again (the points of one neighbourhood are acquired within
+/// r / range of the mean's azimuth), at a fraction of the cost: the serial registration de-skews the surface
+/// points that the parallel stages computed once. Thread-safe (pure function).
+std::vector<SurfacePoint> compensate_motion(const std::vector<SurfacePoint>& points, const AzimuthTimes& times,
+                                            const RadarMeta& meta, double stamp_s, const BodyVelocity& velocity);
 
 }  // namespace lodestar

@@ -51,29 +51,43 @@ BodyVelocity Odometry::compensation_velocity(const Prior& prior) const {
     return v;
 }
 
-Odometry::FrameFit Odometry::fit(const OdometryInput& in, const std::optional<BodyVelocity>& velocity,
-                                 const Pose2& guess, double extra_radius_m) const {
-    FrameFit f;
-    f.points = velocity ? compensate_motion(in.points, in.azimuth_times, in.meta, in.stamp_s, *velocity) : in.points;
-    f.surface = compute_surface_points(f.points, config_.surface);
-    if (initialised_) f.registration = register_scan(f.surface, submap_, guess, config_.registration, extra_radius_m);
-    return f;
-}
-
 /// Whether two velocities de-skew a sweep differently enough to matter (0.2 m/s, 0.2 deg/s).
 static bool velocities_differ(const BodyVelocity& a, const BodyVelocity& b) {
     return std::hypot(a.vx - b.vx, a.vy - b.vy) > 0.2 || std::abs(rad_to_deg(a.yaw_rate - b.yaw_rate)) > 0.2;
 }
 
-void Odometry::refine_compensation(const OdometryInput& in, const Prior& prior, const BodyVelocity& used,
-                                   FrameFit& f) const {
+Odometry::FrameFit Odometry::fit(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
+                                 const std::optional<BodyVelocity>& velocity, const Pose2& guess,
+                                 double extra_radius_m, bool refine) const {
+    FrameFit f;
+    f.velocity = velocity;
+    f.surface = velocity ? compensate_motion(surface_raw, in.azimuth_times, in.meta, in.stamp_s, *velocity)
+                         : surface_raw;
+    if (!initialised_) return f;
+    ++registrations_;
+    f.registration = register_scan(f.surface, submap_, guess, config_.registration, extra_radius_m, refine);
+    return f;
+}
+
+void Odometry::refine_compensation(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
+                                   const Prior& prior, const BodyVelocity& used, FrameFit& f) const {
     // The sweep was de-skewed with the predicted velocity; when the registered motion says otherwise, de-skew
     // once more with the registered velocity and refine from the solution.
     if (!f.registration.success) return;
     const BodyVelocity measured = velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s);
     if (!velocities_differ(measured, used)) return;
-    FrameFit refined = fit(in, measured, f.registration.T_world_body, 0.0);
+    FrameFit refined = fit(in, surface_raw, measured, f.registration.T_world_body, 0.0, true);
     if (refined.registration.success) f = std::move(refined);
+}
+
+std::vector<Eigen::Vector2d> world_points(const OdometryInput& in, const OdometryOutput& out) {
+    const PointCloud points = out.deskew_velocity ? compensate_motion(in.points, in.azimuth_times, in.meta,
+                                                                      in.stamp_s, *out.deskew_velocity)
+                                                  : in.points;
+    std::vector<Eigen::Vector2d> world;
+    world.reserve(points.size());
+    for (const RadarPoint& p : points) world.push_back(out.T_world_body * p.position_m);
+    return world;
 }
 
 /// Yaw acceleration of a ship that a partial image's LodeStar rotation may imply against the constant yaw
@@ -95,30 +109,32 @@ static double acquisition_span(const OdometryInput& earlier, const OdometryInput
     return count > 0 ? sum / static_cast<double>(count) : std::numeric_limits<double>::quiet_NaN();
 }
 
-void Odometry::first_motion(const OdometryInput& in, const Prior& prior, FrameFit& f) {
+void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
+                            const Prior& prior, FrameFit& f) {
     if (!f.registration.success) return;
     const OdometryInput& first = *first_input_;
     const double span = acquisition_span(first, in);
     // A full-revolution pair spans one frame: the registered motion is already the frame's, and
     // refine_compensation handles the residual skew as for every other frame.
     if (!(span > 0.0) || std::abs(span - prior.dt_s) <= 0.25 * prior.dt_s) {
-        refine_compensation(in, prior, compensation_velocity(prior), f);
+        refine_compensation(in, surface_raw, prior, compensation_velocity(prior), f);
         return;
     }
     const BodyVelocity v = velocity_between(last_pose_.inverse() * f.registration.T_world_body, span);
-    submap_.replace_oldest(compute_surface_points(
-        compensate_motion(first.points, first.azimuth_times, first.meta, first.stamp_s, v), config_.surface));
-    FrameFit g = fit(in, v, last_pose_ * integrate(v, prior.dt_s), 0.0);
+    submap_.replace_oldest(
+        compensate_motion(first_surface_raw_, first.azimuth_times, first.meta, first.stamp_s, v));
+    FrameFit g = fit(in, surface_raw, v, last_pose_ * integrate(v, prior.dt_s), 0.0, false);
     if (g.registration.success) {
-        refine_compensation(in, prior, v, g);
+        refine_compensation(in, surface_raw, prior, v, g);
         f = std::move(g);
     } else {
-        submap_.replace_oldest(compute_surface_points(first.points, config_.surface));
+        submap_.replace_oldest(first_surface_raw_);
     }
 }
 
 OdometryOutput Odometry::process(const OdometryInput& in) {
     const auto t0 = std::chrono::steady_clock::now();
+    registrations_ = 0;
     std::optional<double> theta_L = in.theta_L_rad;
     if (theta_L && in.theta_L_span_s) theta_L = yaw_change_from_span(in);
     if (theta_L && velocity_known_ && in.refreshed_fraction < 1.0) {
@@ -135,17 +151,20 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     const std::optional<BodyVelocity> velocity =
         compensate ? std::optional<BodyVelocity>(compensation_velocity(prior)) : std::nullopt;
     const double extra_radius = velocity_known_ ? 0.0 : config_.registration.uncertain_prior_radius_m;
-    FrameFit f = fit(in, velocity, prior.T_world_body, extra_radius);
+    const std::vector<SurfacePoint> computed =
+        in.surface_body ? std::vector<SurfacePoint>{} : compute_surface_points(in.points, config_.surface);
+    const std::vector<SurfacePoint>& surface_raw = in.surface_body ? *in.surface_body : computed;
+    FrameFit f = fit(in, surface_raw, velocity, prior.T_world_body, extra_radius, false);
     if (!initialised_) {
-        OdometryOutput out = first_frame(in, f.points, f.surface);
+        OdometryOutput out = first_frame(in, f.surface);
         out.registration_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
         return out;
     }
     if (compensate && prior.dt_s > 0.0) {
         if (first_input_ && !velocity_known_)
-            first_motion(in, prior, f);
+            first_motion(in, surface_raw, prior, f);
         else
-            refine_compensation(in, prior, *velocity, f);
+            refine_compensation(in, surface_raw, prior, *velocity, f);
     }
 
     OdometryOutput out;
@@ -153,9 +172,12 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     out.stamp_s = in.stamp_s;
     out.input_points = static_cast<int>(in.points.size());
     out.surface_points = static_cast<int>(f.surface.size());
-    out.motion_compensated = compensate;
+    out.motion_compensated = f.velocity.has_value();
+    out.deskew_velocity = f.velocity;
     out.correspondences = f.registration.correspondences;
     out.registration_rounds = f.registration.rounds;
+    out.solver_iterations = f.registration.solver_iterations;
+    out.registrations = registrations_;
     judge(f.registration, prior, out);
     out.registration_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 
@@ -168,7 +190,8 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     if (out.status != OdometryOutput::Status::Failed && partial) {
         RecentScan scan;
         scan.fraction = std::max(in.refreshed_fraction, 0.0);
-        scan.points_world = f.points;
+        scan.points_world = f.velocity ? compensate_motion(in.points, in.azimuth_times, in.meta, in.stamp_s, *f.velocity)
+                                       : in.points;
         for (RadarPoint& p : scan.points_world) p.position_m = out.T_world_body * p.position_m;
         remember(std::move(scan));
     } else if (!partial) {
@@ -182,13 +205,11 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     }
     accept(out, prior);
     if (first_input_ && velocity_known_) compensate_first_keyframe(velocity_);
-    out.map_points_world.reserve(f.points.size());
-    for (const RadarPoint& p : f.points) out.map_points_world.push_back(out.T_world_body * p.position_m);
+    if (in.want_map_points) out.map_points_world = world_points(in, out);
     return out;
 }
 
-OdometryOutput Odometry::first_frame(const OdometryInput& in, const PointCloud& points,
-                                     const std::vector<SurfacePoint>& surface) {
+OdometryOutput Odometry::first_frame(const OdometryInput& in, const std::vector<SurfacePoint>& surface) {
     OdometryOutput out;
     out.seq = in.seq;
     out.stamp_s = in.stamp_s;
@@ -197,14 +218,17 @@ OdometryOutput Odometry::first_frame(const OdometryInput& in, const PointCloud& 
     out.surface_points = static_cast<int>(surface.size());
     out.keyframe = true;
     submap_.add(surface, Pose2{});
-    if (config_.registration.motion_compensation) first_input_ = in;
+    if (config_.registration.motion_compensation) {
+        first_input_ = in;
+        first_input_->surface_body.reset();
+        first_surface_raw_ = surface;
+    }
     initialised_ = true;
     velocity_known_ = false;
     last_pose_ = Pose2{};
     last_stamp_s_ = in.stamp_s;
     yaw_history_.assign(1, {in.stamp_s, 0.0});
-    out.map_points_world.reserve(points.size());
-    for (const RadarPoint& p : points) out.map_points_world.push_back(p.position_m);
+    if (in.want_map_points) out.map_points_world = world_points(in, out);
     return out;
 }
 
@@ -273,11 +297,10 @@ void Odometry::accept(const OdometryOutput& out, const Prior& prior) {
 
 void Odometry::compensate_first_keyframe(const BodyVelocity& velocity) {
     const OdometryInput& in = *first_input_;
-    if (submap_.first_pose().distance() == 0.0 && submap_.first_pose().yaw == 0.0) {
-        const PointCloud points = compensate_motion(in.points, in.azimuth_times, in.meta, in.stamp_s, velocity);
-        submap_.replace_oldest(compute_surface_points(points, config_.surface));
-    }
+    if (submap_.first_pose().distance() == 0.0 && submap_.first_pose().yaw == 0.0)
+        submap_.replace_oldest(compensate_motion(first_surface_raw_, in.azimuth_times, in.meta, in.stamp_s, velocity));
     first_input_.reset();
+    first_surface_raw_.clear();
 }
 
 void Odometry::remember(RecentScan scan) {

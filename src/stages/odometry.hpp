@@ -36,6 +36,13 @@ struct OdometryInput {
     /// `->second` (this image), one revolution apart. The odometry anchors it on its own yaw history at the
     /// first time and extrapolates from the second time to the stamp with the current yaw rate.
     std::optional<std::pair<double, double>> theta_L_span_s;
+    /// The oriented surface points of `points` as acquired (not de-skewed), when the caller computed them
+    /// (the pipeline does, in parallel): `compute_surface_points(points, config.surface)`. Empty: the odometry
+    /// computes them. De-skewing is applied to the surface points (see compensate_motion).
+    std::optional<std::vector<SurfacePoint>> surface_body;
+    /// Whether process() fills OdometryOutput::map_points_world; a caller that makes them itself, later and in
+    /// parallel, with world_points(), clears it.
+    bool want_map_points = true;
 };
 
 /// The pose of one frame and how it was obtained.
@@ -57,15 +64,23 @@ struct OdometryOutput {
     int input_points = 0;
     int surface_points = 0;
     int correspondences = 0;
-    int registration_rounds = 0;
+    int registration_rounds = 0;   ///< association rounds of the registration that gave the pose
+    int solver_iterations = 0;     ///< solver iterations of that registration, summed over its rounds
+    int registrations = 0;         ///< registrations run for this frame (de-skew refinements re-register)
     bool keyframe = false;
     bool motion_compensated = false;
     double registration_ms = 0.0;  ///< surface points + registration, wall clock
+    /// The velocity the frame's sweep was de-skewed with (empty: not de-skewed), for world_points().
+    std::optional<BodyVelocity> deskew_velocity;
     /// The frame's feature points (motion compensated when enabled) in the world frame, for the map.
     std::vector<Eigen::Vector2d> map_points_world;
 };
 
 const char* to_string(OdometryOutput::Status status);
+
+/// A frame's feature points in the world frame at its estimated pose, de-skewed with the velocity the odometry
+/// used (`out.deskew_velocity`): the points of the map. Thread-safe (pure function).
+std::vector<Eigen::Vector2d> world_points(const OdometryInput& in, const OdometryOutput& out);
 
 /// Sequential odometry. Not thread-safe: one frame at a time, in stream order (stamps non-decreasing).
 ///
@@ -100,18 +115,20 @@ private:
         bool used_lodestar = false;
         double theta_L_rad = 0.0;
     };
-    /// A frame's (de-skewed) points, surface points and registration from a guess.
+    /// A frame's (de-skewed) surface points and their registration from a guess.
     struct FrameFit {
-        PointCloud points;
+        std::optional<BodyVelocity> velocity;  ///< the de-skewing velocity, empty: not de-skewed
         std::vector<SurfacePoint> surface;
         RegistrationResult registration;
     };
-    FrameFit fit(const OdometryInput& in, const std::optional<BodyVelocity>& velocity, const Pose2& guess,
-                 double extra_radius_m) const;
+    /// `surface_raw`: the frame's surface points as acquired, de-skewed with `velocity` when given.
+    /// `refine`: the guess is already a registered solution (see register_scan).
+    FrameFit fit(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
+                 const std::optional<BodyVelocity>& velocity, const Pose2& guess, double extra_radius_m,
+                 bool refine) const;
     Prior predict(double stamp_s, const std::optional<double>& theta_L_rad) const;
     BodyVelocity compensation_velocity(const Prior& prior) const;
-    OdometryOutput first_frame(const OdometryInput& in, const PointCloud& points,
-                               const std::vector<SurfacePoint>& surface);
+    OdometryOutput first_frame(const OdometryInput& in, const std::vector<SurfacePoint>& surface);
     /// Registration outcome -> status and pose; checks motion plausibility.
     void judge(const RegistrationResult& r, const Prior& prior, OdometryOutput& out) const;
     void accept(const OdometryOutput& out, const Prior& prior);
@@ -124,10 +141,11 @@ private:
     /// between the two acquisitions of the matched azimuths, which for a partial scan are one revolution apart,
     /// not one frame. Takes the velocity as that motion over the mean acquisition span, de-skews the first
     /// keyframe and the scan with it and registers again.
-    void first_motion(const OdometryInput& in, const Prior& prior, FrameFit& f);
-    /// Re-does the fit once with the registered velocity when it differs from the one used for de-skewing.
-    void refine_compensation(const OdometryInput& in, const Prior& prior, const BodyVelocity& used,
-                             FrameFit& f) const;
+    void first_motion(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw, const Prior& prior,
+                      FrameFit& f);
+    /// Re-does the fit once, from the solution, with the registered velocity when it differs from the one used.
+    void refine_compensation(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
+                             const Prior& prior, const BodyVelocity& used, FrameFit& f) const;
 
     /// A registered scan's points in the world frame and the fraction of the circle it covers.
     struct RecentScan {
@@ -149,6 +167,7 @@ private:
     std::deque<std::pair<double, double>> yaw_history_;  ///< (stamp, unwrapped yaw) of the last frames
     std::deque<RecentScan> recent_;  ///< newest last; only while scans are partial
     std::optional<OdometryInput> first_input_;  ///< kept until the first keyframe is compensated
+    std::vector<SurfacePoint> first_surface_raw_;  ///< its surface points as acquired
     Submap submap_;
     bool initialised_ = false;
     bool velocity_known_ = false;  ///< false until a registered motion (and again after a failure)
@@ -156,6 +175,7 @@ private:
     double last_stamp_s_ = 0.0;
     double last_dt_s_ = 0.0;
     BodyVelocity velocity_;
+    mutable int registrations_ = 0;  ///< registrations run for the frame in process()
 };
 
 }  // namespace lodestar

@@ -374,61 +374,110 @@ RoundResult solve_round(const std::vector<Match>& matches, const RegistrationCon
 // ---------------------------------------------------------------------------------------------------------------
 // One round with Ceres Solver: the same residuals (Eq. 4 / point-to-line / point-to-distribution), the same
 // robust loss (Eq. 5) and weights (Eq. 6), Levenberg-Marquardt over the double[3] (x, y, theta).
+//
+// All matches of a round are one residual block, so Ceres makes one virtual call per evaluation instead of one
+// per match (with one residual block, cost function and loss object per match, the bookkeeping cost ~4x the
+// arithmetic). A loss function of Ceres would then act on the whole block, so the robust loss is folded into
+// each match's residual instead: r_i = phi(s_i) e_i with s_i = |e_i|^2 and phi(s) = sqrt(alpha_i rho(s) / s),
+// hence |r_i|^2 = alpha_i rho(|e_i|^2) and Ceres minimises exactly 0.5 sum alpha rho(|e|^2) of Eqs. 5-6, with
+// the exact Jacobian dr/dx = (phi I + 2 phi'(s) e e^T) de/dx.
 
-/// e = A (R(theta) p_source + t - p_target), with its analytic Jacobian; ROWS = 1 (point-to-line) or 2.
-template <int ROWS>
-class MatchResidual final : public ceres::SizedCostFunction<ROWS, 3> {
+/// q(s) = rho(s) / s and its derivative q'(s), well defined at s = 0 (q(0) = rho'(0) = 1).
+void loss_ratio(const Loss& loss, double s, double& q, double& dq) {
+    switch (loss.type) {
+        case LossType::Cauchy: {
+            const double u = s / loss.b;
+            if (u < 1e-6) {  // log1p(u) / u = 1 - u/2 + u^2/3 - ...
+                q = 1.0 - 0.5 * u + u * u / 3.0;
+                dq = (-0.5 + 2.0 * u / 3.0) / loss.b;
+            } else {
+                const double l = std::log1p(u);
+                q = l / u;
+                dq = (u / (1.0 + u) - l) / (u * u) / loss.b;
+            }
+            return;
+        }
+        case LossType::Huber: {
+            if (s <= loss.b) break;
+            const double root_b = std::sqrt(loss.b), root_s = std::sqrt(s);
+            q = 2.0 * root_b / root_s - loss.b / s;
+            dq = -root_b / (s * root_s) + loss.b / (s * s);
+            return;
+        }
+        case LossType::None: break;
+    }
+    q = 1.0;
+    dq = 0.0;
+}
+
+/// The robustified residuals of all matches of a round: ROWS = 1 (point-to-line) or 2 per match.
+class RoundResiduals final : public ceres::CostFunction {
 public:
-    explicit MatchResidual(const Term& term) : t_(term) {}
+    RoundResiduals(const Terms& terms, const Loss& loss) : terms_(terms), loss_(loss) {
+        set_num_residuals(static_cast<int>(terms.terms.size()) * terms.rows);
+        mutable_parameter_block_sizes()->push_back(3);
+    }
     bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
         const double* pose = parameters[0];
         const double c = std::cos(pose[2]), s = std::sin(pose[2]);
-        const double rx = c * t_.source_x - s * t_.source_y, ry = s * t_.source_x + c * t_.source_y;
-        const double dx = rx + pose[0] - t_.target_x, dy = ry + pose[1] - t_.target_y;
-        residuals[0] = t_.a00 * dx + t_.a01 * dy;
-        if constexpr (ROWS == 2) residuals[1] = t_.a10 * dx + t_.a11 * dy;
-        if (jacobians && jacobians[0]) {
-            double* j = jacobians[0];  // row-major ROWS x 3
-            j[0] = t_.a00;
-            j[1] = t_.a01;
-            j[2] = -t_.a00 * ry + t_.a01 * rx;
-            if constexpr (ROWS == 2) {
-                j[3] = t_.a10;
-                j[4] = t_.a11;
-                j[5] = -t_.a10 * ry + t_.a11 * rx;
+        const bool two_rows = terms_.rows > 1;
+        double* jacobian = jacobians ? jacobians[0] : nullptr;  // row-major (rows * matches) x 3
+        for (std::size_t i = 0; i < terms_.terms.size(); ++i) {
+            const Term& t = terms_.terms[i];
+            const double rx = c * t.source_x - s * t.source_y, ry = s * t.source_x + c * t.source_y;
+            const double dx = rx + pose[0] - t.target_x, dy = ry + pose[1] - t.target_y;
+            const double e0 = t.a00 * dx + t.a01 * dy;
+            const double e1 = two_rows ? t.a10 * dx + t.a11 * dy : 0.0;
+            const double sq = e0 * e0 + e1 * e1;
+            double q = 1.0, dq = 0.0;
+            loss_ratio(loss_, sq, q, dq);
+            const double phi = std::sqrt(t.weight * q);
+            double* r = residuals + i * terms_.rows;
+            r[0] = phi * e0;
+            if (two_rows) r[1] = phi * e1;
+            if (!jacobian) continue;
+            // phi'(s) = alpha q'(s) / (2 phi); 2 phi' = alpha q' / phi (phi > 0 unless alpha = 0).
+            const double two_dphi = phi > 0.0 ? t.weight * dq / phi : 0.0;
+            const double j00 = t.a00, j01 = t.a01, j02 = -t.a00 * ry + t.a01 * rx;
+            double* J = jacobian + i * terms_.rows * 3;
+            if (!two_rows) {
+                const double f = phi + two_dphi * e0 * e0;
+                J[0] = f * j00;
+                J[1] = f * j01;
+                J[2] = f * j02;
+            } else {
+                const double j10 = t.a10, j11 = t.a11, j12 = -t.a10 * ry + t.a11 * rx;
+                // M = phi I + 2 phi' e e^T applied to the 2 x 3 Jacobian of e.
+                const double m00 = phi + two_dphi * e0 * e0, m01 = two_dphi * e0 * e1, m11 = phi + two_dphi * e1 * e1;
+                J[0] = m00 * j00 + m01 * j10;
+                J[1] = m00 * j01 + m01 * j11;
+                J[2] = m00 * j02 + m01 * j12;
+                J[3] = m01 * j00 + m11 * j10;
+                J[4] = m01 * j01 + m11 * j11;
+                J[5] = m01 * j02 + m11 * j12;
             }
         }
         return true;
     }
 
 private:
-    Term t_;
+    const Terms& terms_;
+    Loss loss_;
 };
-
-ceres::LossFunction* make_loss(const RegistrationConfig& config) {
-    switch (config.loss) {
-        case LossType::Cauchy: return new ceres::CauchyLoss(config.loss_scale_m);
-        case LossType::Huber: return new ceres::HuberLoss(config.loss_scale_m);
-        case LossType::None: break;
-    }
-    return nullptr;
-}
 
 RoundResult solve_round_ceres(const std::vector<Match>& matches, const RegistrationConfig& config, double* pose) {
     const Terms terms = make_terms(matches, config);
+    const Loss loss{config.loss, config.loss_scale_m * config.loss_scale_m};
     ceres::Problem::Options problem_options;
-    problem_options.loss_function_ownership = ceres::TAKE_OWNERSHIP;
-    problem_options.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+    problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(problem_options);
-    for (const Term& t : terms.terms) {
-        ceres::CostFunction* cost = terms.rows == 1 ? static_cast<ceres::CostFunction*>(new MatchResidual<1>(t))
-                                                    : static_cast<ceres::CostFunction*>(new MatchResidual<2>(t));
-        // alpha * rho(|e|^2) (Eq. 6 on Eq. 5): ScaledLoss of the robust loss; a null loss is the squared norm.
-        problem.AddResidualBlock(cost, new ceres::ScaledLoss(make_loss(config), t.weight, ceres::TAKE_OWNERSHIP),
-                                 pose);
-    }
+    RoundResiduals residuals(terms, loss);
+    problem.AddResidualBlock(&residuals, nullptr, pose);
     ceres::Solver::Options options;
+    // Three parameters: the normal equations (a 3 x 3 Cholesky) are cheaper than a QR of the tall Jacobian, and
+    // the columns (metres, radians at ranges of hundreds of metres) need no Jacobi scaling for that size.
     options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    options.jacobi_scaling = false;
     options.max_num_iterations = std::max(config.max_solver_iterations, 1);
     options.num_threads = 1;  // the pipeline parallelises across frames, not inside the serial stage
     options.logging_type = ceres::SILENT;
@@ -511,8 +560,11 @@ Pose2 to_pose(const double* x) { return {x[0], x[1], wrap_angle(x[2])}; }
 
 /// Pose step between rounds below which the registration has converged.
 bool step_converged(const Pose2& a, const Pose2& b, const RegistrationConfig& config) {
-    const double translation_tolerance = 1e-3 * config.association_radius_m;
-    const double rotation_tolerance = 1e-4;
+    // 0.3 % of the gate and 0.3 mrad: ICP steps shrink about twice per round, so the error left is about one
+    // step; tighter tolerances cost a round per frame and did not change the APE (0.69 m either way on the
+    // 60-frame steep turn).
+    const double translation_tolerance = 3e-3 * config.association_radius_m;
+    const double rotation_tolerance = 3e-4;
     return std::hypot(a.x - b.x, a.y - b.y) < translation_tolerance &&
            std::abs(wrap_angle(a.yaw - b.yaw)) < rotation_tolerance;
 }
@@ -534,7 +586,7 @@ RegistrationResult failed(const Pose2& guess, std::string why, RegistrationResul
 
 RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, const Submap& submap,
                                  const Pose2& T_world_body_guess, const RegistrationConfig& config,
-                                 double extra_first_radius_m) {
+                                 double extra_first_radius_m, bool refine) {
     if (submap.empty()) return failed(T_world_body_guess, "empty submap");
     if (static_cast<int>(source_body.size()) < config.min_correspondences)
         return failed(T_world_body_guess, fmt::format("only {} surface points", source_body.size()));
@@ -546,7 +598,7 @@ RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, c
     Pose2 previous = T_world_body_guess;
     const int max_rounds = std::max(config.max_rounds, 1);
     for (int round = 0; round < max_rounds && !converged; ++round) {
-        const double radius = round_radius(round, config, extra_first_radius_m);
+        const double radius = round_radius(round, config, refine ? 0.0 : extra_first_radius_m);
         const RegistrationConfig round_config = config_of_round(config, radius);
         matches = associate(source_body, submap, to_pose(pose), radius, config);
         result.rounds = round + 1;
@@ -562,7 +614,7 @@ RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, c
         if (!solved.usable) return failed(T_world_body_guess, "solver failed", result);
         const Pose2 current = to_pose(pose);
         const bool gate_final = radius <= 0.5 * config.association_radius_m;
-        converged = gate_final && round + 1 >= config.min_rounds && step_converged(previous, current, config);
+        converged = gate_final && (refine || round + 1 >= config.min_rounds) && step_converged(previous, current, config);
         if (round + 1 == max_rounds && !converged && !step_settled(previous, current, config))
             return failed(T_world_body_guess, fmt::format("no convergence in {} rounds", max_rounds), result);
         previous = current;

@@ -96,10 +96,12 @@ struct RegistrationResult {
 /// Failure: empty submap, too few correspondences or matched source points, solver failure, no convergence in
 /// max_rounds, inlier fraction too low, a correction from the guess beyond twice the first gate. Degenerate:
 /// the point-to-line information matrix is ill-conditioned (information_ratio < min_information_ratio).
+/// `refine`: the guess is already a registered solution (e.g. of the same scan de-skewed slightly differently):
+/// every round gates at association_radius_m / 2 with the configured residual, and one round may suffice.
 /// `resolved` must be resolved (association_radius_m, loss_scale_m > 0). Thread-safe (pure function).
 RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, const Submap& submap,
                                  const Pose2& T_world_body_guess, const RegistrationConfig& resolved,
-                                 double extra_first_radius_m = 0.0);
+                                 double extra_first_radius_m = 0.0, bool refine = false);
 
 /// For a degenerate registration: the guess moved toward the solution only along the directions the geometry
 /// constrains (eigenvectors of the scaled information matrix with eigenvalue >= min_ratio * the largest).

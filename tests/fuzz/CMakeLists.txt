@@ -1,0 +1,50 @@
+# libFuzzer targets of every parser of outside data (issue 7). Built by scripts/fuzz.sh:
+#   CC=clang CXX=clang++ cmake -S . -B build-fuzz -DLODESTAR_FUZZ=ON -DLODESTAR_BUILD_TESTS=OFF \
+#     -DLODESTAR_BUILD_PERF=OFF -DLODESTAR_SANITIZE=address,undefined,fuzzer-no-link
+# The parsers are compiled here into one small library (only the io sources they need, instrumented for
+# coverage), so that the fuzz build does not compile the whole io layer with its PCL and Ceres dependencies.
+if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  message(FATAL_ERROR "LODESTAR_FUZZ needs clang: configure with CC=clang CXX=clang++ (see scripts/fuzz.sh)")
+endif()
+
+set(LODESTAR_FUZZ_FLAGS -fsanitize=fuzzer-no-link -fno-sanitize-recover=all -fno-omit-frame-pointer)
+
+set(LODESTAR_FUZZ_PARSER_SOURCES
+  ${CMAKE_SOURCE_DIR}/src/model/config.cpp
+  ${CMAKE_SOURCE_DIR}/src/stages/scan_conversion.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/atomic_file.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/config_io.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/frame_source.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/navico.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/oxford.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/pcap_source.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/sequence.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/spoke.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/spoke_protocol.cpp
+  ${CMAKE_SOURCE_DIR}/src/io/trajectory_io.cpp)
+add_library(lodestar_fuzz_parsers STATIC ${LODESTAR_FUZZ_PARSER_SOURCES})
+target_include_directories(lodestar_fuzz_parsers PUBLIC ${CMAKE_SOURCE_DIR}/src)
+target_compile_options(lodestar_fuzz_parsers PRIVATE ${LODESTAR_WARNINGS} ${LODESTAR_FUZZ_FLAGS})
+target_link_libraries(lodestar_fuzz_parsers PUBLIC Eigen3::Eigen ${OpenCV_LIBS} fmt::fmt yaml-cpp PkgConfig::PCAP
+  Threads::Threads)
+
+set(LODESTAR_FUZZ_TARGETS config_yaml meta_yaml timestamps azimuth_times trajectory oxford_polar png_frame navico_frame pcap
+  spoke_protocol)
+foreach(name ${LODESTAR_FUZZ_TARGETS})
+  add_executable(fuzz_${name} fuzz_${name}.cpp)
+  target_compile_options(fuzz_${name} PRIVATE ${LODESTAR_WARNINGS} ${LODESTAR_FUZZ_FLAGS})
+  target_link_libraries(fuzz_${name} PRIVATE lodestar_fuzz_parsers)
+  target_link_options(fuzz_${name} PRIVATE -fsanitize=fuzzer)
+endforeach()
+add_custom_target(lodestar_fuzz_targets)
+foreach(name ${LODESTAR_FUZZ_TARGETS})
+  add_dependencies(lodestar_fuzz_targets fuzz_${name})
+endforeach()
+
+# The seed maker: the simulator and the writers produce well-formed inputs of every format.
+file(GLOB LODESTAR_FUZZ_SIM_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/sim/*.cpp)
+add_executable(fuzz_make_seeds make_seeds.cpp ${LODESTAR_FUZZ_SIM_SOURCES})
+target_compile_options(fuzz_make_seeds PRIVATE ${LODESTAR_WARNINGS})
+target_link_libraries(fuzz_make_seeds PRIVATE lodestar_fuzz_parsers)
+target_link_options(fuzz_make_seeds PRIVATE -fsanitize=fuzzer-no-link)
+add_dependencies(lodestar_fuzz_targets fuzz_make_seeds)
