@@ -107,8 +107,10 @@ TEST_CASE("a timestamp that does not increase is refused; the frames before it a
     }
     const fs::path out = dir.path / "out";
     test::Child run({"run", seq.string(), "--output", out.string(), "--quiet"}, dir.path / "run");
-    CHECK(run.wait() == 1);
+    const int status = run.wait();
     const std::string err = run.err();
+    INFO("stderr of lodestar run: " << err);
+    CHECK(status == 1);
     CHECK(err.find("timestamp.txt:9") != std::string::npos);
     CHECK(err.find("does not increase") != std::string::npos);
     const auto summary = test::check_outputs(out);
