@@ -5,7 +5,10 @@
 #include <cmath>
 #include <ctime>
 #include <random>
+#include <thread>
+#include <vector>
 
+#include "stages/parallel_for.hpp"
 #include "stages/registration.hpp"
 #include "stages/surface_points.hpp"
 #include "stages_synthetic_world.hpp"
@@ -241,6 +244,66 @@ TEST_CASE("Ceres and the hand-written Gauss-Newton reach the same minimum of Eqs
             CHECK(translation_error(with_ceres.T_world_body, with_gn.T_world_body) < 0.02);
             CHECK(rotation_error_deg(with_ceres.T_world_body, with_gn.T_world_body) < 0.005);
             CHECK(std::abs(with_ceres.final_cost - with_gn.final_cost) <= 1e-3 * with_gn.final_cost + 1e-9);
+        }
+    }
+}
+
+TEST_CASE("ParallelFor covers [0, count) once in fixed chunks, whatever runs them") {
+    std::vector<std::pair<std::size_t, std::size_t>> seen;
+    const ParallelFor reversed([&](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
+        for (std::size_t c = chunks; c-- > 0;) run_chunk(c);
+    });
+    reversed(10, 3, [&](std::size_t begin, std::size_t end) { seen.emplace_back(begin, end); });
+    CHECK(seen == std::vector<std::pair<std::size_t, std::size_t>>{{9, 10}, {6, 9}, {3, 6}, {0, 3}});
+    seen.clear();
+    ParallelFor{}(10, 4, [&](std::size_t begin, std::size_t end) { seen.emplace_back(begin, end); });
+    CHECK(seen == std::vector<std::pair<std::size_t, std::size_t>>{{0, 4}, {4, 8}, {8, 10}});
+    seen.clear();
+    reversed(0, 4, [&](std::size_t begin, std::size_t end) { seen.emplace_back(begin, end); });
+    CHECK(seen.empty());
+}
+
+TEST_CASE("the registration is the same, bit for bit, serially, with chunks reversed and on concurrent threads") {
+    const auto world = test::marine_world();
+    std::mt19937 rng(5);
+    const SurfaceConfig sc = surface_config();
+    Submap submap(3, sc.radius_m);
+    for (const Pose2& T : {Pose2{0.0, 0.0, 0.0}, Pose2{12.0, 2.0, 0.05}, Pose2{24.0, 5.0, 0.1}})
+        submap.add(transform(compute_surface_points(test::scan_world(world, T, rng), sc), T), T);
+    const Pose2 truth{36.0, 9.0, 0.16};
+    const std::vector<SurfacePoint> source = compute_surface_points(test::scan_world(world, truth, rng), sc);
+    REQUIRE(source.size() > 512);  // two chunks of association or more, and (3 keyframes) of evaluation
+
+    int parallel_calls = 0;
+    const ParallelFor reversed([&](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
+        ++parallel_calls;
+        for (std::size_t c = chunks; c-- > 0;) run_chunk(c);
+    });
+    const ParallelFor threads([&](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
+        ++parallel_calls;
+        std::vector<std::thread> pool;
+        for (std::size_t c = 0; c < chunks; ++c) pool.emplace_back(run_chunk, c);
+        for (std::thread& t : pool) t.join();
+    });
+    for (const SolverType solver : {SolverType::Ceres, SolverType::GaussNewton}) {
+        RegistrationConfig config = registration_config(CostType::PointToLine, LossType::Cauchy);
+        config.solver = solver;
+        const Pose2 guess{34.0, 7.5, 0.15};
+        const RegistrationResult serial = register_scan(source, submap, guess, config, 5.0);
+        REQUIRE(serial.success);
+        for (const ParallelFor* parallel : {&reversed, &threads}) {
+            parallel_calls = 0;
+            const RegistrationResult r = register_scan(source, submap, guess, config, 5.0, false, *parallel);
+            CHECK(parallel_calls > 0);
+            CHECK(r.success);
+            CHECK(r.T_world_body.x == serial.T_world_body.x);
+            CHECK(r.T_world_body.y == serial.T_world_body.y);
+            CHECK(r.T_world_body.yaw == serial.T_world_body.yaw);
+            CHECK(r.final_cost == serial.final_cost);
+            CHECK(r.correspondences == serial.correspondences);
+            CHECK(r.rounds == serial.rounds);
+            CHECK(r.solver_iterations == serial.solver_iterations);
+            CHECK(r.information == serial.information);
         }
     }
 }

@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 #include <oneapi/tbb/flow_graph.h>
 #include <oneapi/tbb/info.h>
+#include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
 #include <chrono>
@@ -222,10 +223,25 @@ void describe(FrameWork& w) {
 }
 
 /// The one serial algorithm: LodeStar correlation with the previous frame (Eq. 2) and registration.
+/// The serial stage's loops in chunks on the threads of the current arena that are free (serial on one
+/// thread). Isolated: while it waits for a chunk another thread took, the registration thread runs only chunks
+/// of its own loop, never an unrelated task of the graph (a decode would hold up the one serial stage).
+ParallelFor arena_parallel_for() {
+    if (oneapi::tbb::this_task_arena::max_concurrency() <= 1) return ParallelFor{};
+    return ParallelFor([](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
+        oneapi::tbb::this_task_arena::isolate([&] {
+            oneapi::tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) { run_chunk(c); });
+        });
+    });
+}
+
 OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<RotationEstimate>& lodestar) {
     OdometryOutput out;
     run_stage(w, Stage::Registration, "registration", [&] {
-        if (!st.odometry) st.odometry = std::make_unique<Odometry>(w.kit->config);
+        if (!st.odometry) {
+            st.odometry = std::make_unique<Odometry>(w.kit->config);
+            st.odometry->set_parallel_for(arena_parallel_for());
+        }
         OdometryInput in;
         in.seq = w.seq;
         in.stamp_s = w.frame.stamp_s;
@@ -291,6 +307,9 @@ OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<Rot
 
 }  // namespace
 
+/// Priority of the registration node over the other nodes (which have none).
+constexpr flow::node_priority_t kSerialStagePriority = 1;
+
 PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const PipelineControl& control) {
     const int threads = config.pipeline.threads > 0 ? config.pipeline.threads : oneapi::tbb::info::default_concurrency();
     const int max_in_flight = config.pipeline.max_frames_in_flight > 0 ? config.pipeline.max_frames_in_flight : 4 * threads;
@@ -331,6 +350,10 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
                 return w;
             });
         flow::sequencer_node<WorkPtr> extracted_in_order(g, by_seq);
+        // The one serial stage sets the throughput, so it runs at a high priority: a thread that becomes free
+        // takes the next registration before any other ready task. Without it, the thread that finished a
+        // registration went on down the chain (map points, output) or to a decode while the next frame waited
+        // (1 -> 2 threads at 1024 px: x1.10 without, x1.25-1.5 with, perf/RESULTS.md).
         flow::function_node<WorkPtr, WorkPtr> registration(
             g, flow::serial, [&st](WorkPtr w) {
                 auto outcome = std::make_shared<FrameOutcome>();
@@ -348,7 +371,8 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
                 outcome->stage_seconds = w->stage_seconds;
                 w->outcome = std::move(outcome);
                 return w;
-            });
+            },
+            kSerialStagePriority);
         // The frame's points in the world frame, for the map: in parallel, off the serial stage.
         flow::function_node<WorkPtr, std::shared_ptr<FrameOutcome>> map_points(g, flow::unlimited, [](WorkPtr w) {
             FrameOutcome& o = *w->outcome;

@@ -65,7 +65,7 @@ Odometry::FrameFit Odometry::fit(const OdometryInput& in, const std::vector<Surf
                          : surface_raw;
     if (!initialised_) return f;
     ++registrations_;
-    f.registration = register_scan(f.surface, submap_, guess, config_.registration, extra_radius_m, refine);
+    f.registration = register_scan(f.surface, submap_, guess, config_.registration, extra_radius_m, refine, parallel_);
     return f;
 }
 

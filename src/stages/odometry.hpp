@@ -104,6 +104,10 @@ public:
     /// Features, residual, loss, weights and keyframe policy in use.
     std::string describe() const;
 
+    /// Runs the registration's association and residual evaluation in chunks on `parallel` (serial by
+    /// default); the estimates do not depend on it.
+    void set_parallel_for(ParallelFor parallel) { parallel_ = std::move(parallel); }
+
     /// Current body velocity estimate.
     const BodyVelocity& velocity() const { return velocity_; }
     std::size_t keyframe_count() const { return submap_.size(); }
@@ -176,6 +180,7 @@ private:
     double last_dt_s_ = 0.0;
     BodyVelocity velocity_;
     mutable int registrations_ = 0;  ///< registrations run for the frame in process()
+    ParallelFor parallel_;
 };
 
 }  // namespace lodestar

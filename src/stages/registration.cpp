@@ -129,27 +129,42 @@ double similarity_weight(const SurfacePoint& source, const Eigen::Vector2d& sour
            std::max(source_normal_world.dot(target.normal), 0.0) + similarity(source.planarity, target.planarity);
 }
 
+/// Source points per chunk of the parallel association, residuals per chunk of the parallel evaluation: a few
+/// chunks per frame (thousands of surface points), each long enough to outweigh its scheduling.
+constexpr std::size_t kAssociationGrain = 512;
+constexpr std::size_t kEvaluationGrain = 1024;
+
 std::vector<Match> associate(const std::vector<SurfacePoint>& source_body, const Submap& submap,
-                             const Pose2& T_world_body, double radius_m, const RegistrationConfig& config) {
+                             const Pose2& T_world_body, double radius_m, const RegistrationConfig& config,
+                             const ParallelFor& parallel) {
     const double min_cos = std::cos(deg_to_rad(config.max_normal_angle_deg));
     const Eigen::Matrix2d R = T_world_body.rotation();
-    // The source points in the world frame, once for all keyframes.
-    std::vector<Eigen::Vector2d> p_world(source_body.size()), n_world(source_body.size());
-    for (std::size_t i = 0; i < source_body.size(); ++i) {
-        p_world[i] = T_world_body * source_body[i].mean;
-        n_world[i] = R * source_body[i].normal;
-    }
-    std::vector<Match> matches;
-    matches.reserve(source_body.size() * submap.size());
-    for (std::size_t k = 0; k < submap.size(); ++k) {
-        const SurfaceIndex& keyframe = submap.keyframe(k);
-        for (std::size_t i = 0; i < source_body.size(); ++i) {
+    const std::size_t n = source_body.size(), keyframes = submap.size();
+    // Every source point's nearest compatible point in every keyframe, each written in its own slot (so the
+    // chunks may run in any order or at once), then the matches in keyframe-major, source order.
+    std::vector<int> nearest(n * keyframes, -1);
+    std::vector<double> weight(n * keyframes, 1.0);
+    parallel(n, kAssociationGrain, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t i = begin; i < end; ++i) {
             const SurfacePoint& s = source_body[i];
-            const Eigen::Vector2d& n = n_world[i];
-            const int j = keyframe.nearest(p_world[i], n, radius_m, min_cos);
-            if (j < 0) continue;
-            const SurfacePoint& t = keyframe.points()[static_cast<std::size_t>(j)];
-            matches.push_back({&s, &t, config.similarity_weight ? similarity_weight(s, n, t) : 1.0});
+            const Eigen::Vector2d p_world = T_world_body * s.mean;
+            const Eigen::Vector2d n_world = R * s.normal;
+            for (std::size_t k = 0; k < keyframes; ++k) {
+                const SurfaceIndex& keyframe = submap.keyframe(k);
+                const int j = keyframe.nearest(p_world, n_world, radius_m, min_cos);
+                nearest[k * n + i] = j;
+                if (j >= 0 && config.similarity_weight)
+                    weight[k * n + i] = similarity_weight(s, n_world, keyframe.points()[static_cast<std::size_t>(j)]);
+            }
+        }
+    });
+    std::vector<Match> matches;
+    matches.reserve(n * keyframes);
+    for (std::size_t k = 0; k < keyframes; ++k) {
+        const std::vector<SurfacePoint>& targets = submap.keyframe(k).points();
+        for (std::size_t i = 0; i < n; ++i) {
+            const int j = nearest[k * n + i];
+            if (j >= 0) matches.push_back({&source_body[i], &targets[static_cast<std::size_t>(j)], weight[k * n + i]});
         }
     }
     return matches;
@@ -413,16 +428,27 @@ void loss_ratio(const Loss& loss, double s, double& q, double& dq) {
 /// The robustified residuals of all matches of a round: ROWS = 1 (point-to-line) or 2 per match.
 class RoundResiduals final : public ceres::CostFunction {
 public:
-    RoundResiduals(const Terms& terms, const Loss& loss) : terms_(terms), loss_(loss) {
+    RoundResiduals(const Terms& terms, const Loss& loss, const ParallelFor& parallel)
+        : terms_(terms), loss_(loss), parallel_(parallel) {
         set_num_residuals(static_cast<int>(terms.terms.size()) * terms.rows);
         mutable_parameter_block_sizes()->push_back(3);
     }
     bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
         const double* pose = parameters[0];
         const double c = std::cos(pose[2]), s = std::sin(pose[2]);
-        const bool two_rows = terms_.rows > 1;
         double* jacobian = jacobians ? jacobians[0] : nullptr;  // row-major (rows * matches) x 3
-        for (std::size_t i = 0; i < terms_.terms.size(); ++i) {
+        // Each match writes only its own rows of the residuals and of the Jacobian: chunks are independent.
+        parallel_(terms_.terms.size(), kEvaluationGrain, [&](std::size_t begin, std::size_t end) {
+            evaluate(begin, end, pose, c, s, residuals, jacobian);
+        });
+        return true;
+    }
+
+private:
+    void evaluate(std::size_t begin, std::size_t end, const double* pose, double c, double s, double* residuals,
+                  double* jacobian) const {
+        const bool two_rows = terms_.rows > 1;
+        for (std::size_t i = begin; i < end; ++i) {
             const Term& t = terms_.terms[i];
             const double rx = c * t.source_x - s * t.source_y, ry = s * t.source_x + c * t.source_y;
             const double dx = rx + pose[0] - t.target_x, dy = ry + pose[1] - t.target_y;
@@ -457,21 +483,21 @@ public:
                 J[5] = m01 * j02 + m11 * j12;
             }
         }
-        return true;
     }
 
-private:
     const Terms& terms_;
     Loss loss_;
+    const ParallelFor& parallel_;
 };
 
-RoundResult solve_round_ceres(const std::vector<Match>& matches, const RegistrationConfig& config, double* pose) {
+RoundResult solve_round_ceres(const std::vector<Match>& matches, const RegistrationConfig& config, double* pose,
+                              const ParallelFor& parallel) {
     const Terms terms = make_terms(matches, config);
     const Loss loss{config.loss, config.loss_scale_m * config.loss_scale_m};
     ceres::Problem::Options problem_options;
     problem_options.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
     ceres::Problem problem(problem_options);
-    RoundResiduals residuals(terms, loss);
+    RoundResiduals residuals(terms, loss, parallel);
     problem.AddResidualBlock(&residuals, nullptr, pose);
     ceres::Solver::Options options;
     // Three parameters: the normal equations (a 3 x 3 Cholesky) are cheaper than a QR of the tall Jacobian, and
@@ -479,7 +505,7 @@ RoundResult solve_round_ceres(const std::vector<Match>& matches, const Registrat
     options.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
     options.jacobi_scaling = false;
     options.max_num_iterations = std::max(config.max_solver_iterations, 1);
-    options.num_threads = 1;  // the pipeline parallelises across frames, not inside the serial stage
+    options.num_threads = 1;  // no Ceres threads: the residual evaluation is split on the pipeline's (ParallelFor)
     options.logging_type = ceres::SILENT;
     options.minimizer_progress_to_stdout = false;
     ceres::Solver::Summary summary;
@@ -586,7 +612,7 @@ RegistrationResult failed(const Pose2& guess, std::string why, RegistrationResul
 
 RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, const Submap& submap,
                                  const Pose2& T_world_body_guess, const RegistrationConfig& config,
-                                 double extra_first_radius_m, bool refine) {
+                                 double extra_first_radius_m, bool refine, const ParallelFor& parallel) {
     if (submap.empty()) return failed(T_world_body_guess, "empty submap");
     if (static_cast<int>(source_body.size()) < config.min_correspondences)
         return failed(T_world_body_guess, fmt::format("only {} surface points", source_body.size()));
@@ -600,14 +626,14 @@ RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, c
     for (int round = 0; round < max_rounds && !converged; ++round) {
         const double radius = round_radius(round, config, refine ? 0.0 : extra_first_radius_m);
         const RegistrationConfig round_config = config_of_round(config, radius);
-        matches = associate(source_body, submap, to_pose(pose), radius, config);
+        matches = associate(source_body, submap, to_pose(pose), radius, config, parallel);
         result.rounds = round + 1;
         result.correspondences = static_cast<int>(matches.size());
         if (result.correspondences < config.min_correspondences)
             return failed(T_world_body_guess,
                           fmt::format("{} correspondences in round {}", result.correspondences, round + 1), result);
         const RoundResult solved = round_config.solver == SolverType::Ceres
-                                       ? solve_round_ceres(matches, round_config, pose)
+                                       ? solve_round_ceres(matches, round_config, pose, parallel)
                                        : solve_round(matches, round_config, pose);
         result.final_cost = solved.cost;
         result.solver_iterations += solved.iterations;
@@ -622,7 +648,8 @@ RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, c
 
     result.T_world_body = to_pose(pose);
     // The final association at the solution decides consistency and conditioning.
-    matches = associate(source_body, submap, result.T_world_body, 0.5 * config.association_radius_m, config);
+    matches = associate(source_body, submap, result.T_world_body, 0.5 * config.association_radius_m, config,
+                        parallel);
     result.correspondences = static_cast<int>(matches.size());
     if (result.correspondences < config.min_correspondences)
         return failed(T_world_body_guess, fmt::format("{} correspondences at the solution", matches.size()), result);

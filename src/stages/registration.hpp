@@ -16,6 +16,7 @@
 
 #include "model/config.hpp"
 #include "model/pose.hpp"
+#include "stages/parallel_for.hpp"
 #include "stages/surface_points.hpp"
 
 namespace lodestar {
@@ -99,9 +100,12 @@ struct RegistrationResult {
 /// `refine`: the guess is already a registered solution (e.g. of the same scan de-skewed slightly differently):
 /// every round gates at association_radius_m / 2 with the configured residual, and one round may suffice.
 /// `resolved` must be resolved (association_radius_m, loss_scale_m > 0). Thread-safe (pure function).
+/// `parallel` runs the association and the Ceres residual evaluation in chunks (the Gauss-Newton solver stays
+/// serial); the result is the same, bit for bit, with any ParallelFor.
 RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, const Submap& submap,
                                  const Pose2& T_world_body_guess, const RegistrationConfig& resolved,
-                                 double extra_first_radius_m = 0.0, bool refine = false);
+                                 double extra_first_radius_m = 0.0, bool refine = false,
+                                 const ParallelFor& parallel = ParallelFor{});
 
 /// For a degenerate registration: the guess moved toward the solution only along the directions the geometry
 /// constrains (eigenvectors of the scaled information matrix with eigenvalue >= min_ratio * the largest).
