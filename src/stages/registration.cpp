@@ -145,16 +145,21 @@ std::vector<Match> associate(const std::vector<SurfacePoint>& source_body, const
     std::vector<int> nearest(n * keyframes, -1);
     std::vector<double> weight(n * keyframes, 1.0);
     parallel(n, kAssociationGrain, [&](std::size_t begin, std::size_t end) {
+        // The chunk's points in the world frame once, then keyframe by keyframe (one grid in cache at a time).
+        std::vector<Eigen::Vector2d> p_world(end - begin), n_world(end - begin);
         for (std::size_t i = begin; i < end; ++i) {
-            const SurfacePoint& s = source_body[i];
-            const Eigen::Vector2d p_world = T_world_body * s.mean;
-            const Eigen::Vector2d n_world = R * s.normal;
-            for (std::size_t k = 0; k < keyframes; ++k) {
-                const SurfaceIndex& keyframe = submap.keyframe(k);
-                const int j = keyframe.nearest(p_world, n_world, radius_m, min_cos);
+            p_world[i - begin] = T_world_body * source_body[i].mean;
+            n_world[i - begin] = R * source_body[i].normal;
+        }
+        for (std::size_t k = 0; k < keyframes; ++k) {
+            const SurfaceIndex& keyframe = submap.keyframe(k);
+            for (std::size_t i = begin; i < end; ++i) {
+                const Eigen::Vector2d& normal = n_world[i - begin];
+                const int j = keyframe.nearest(p_world[i - begin], normal, radius_m, min_cos);
                 nearest[k * n + i] = j;
                 if (j >= 0 && config.similarity_weight)
-                    weight[k * n + i] = similarity_weight(s, n_world, keyframe.points()[static_cast<std::size_t>(j)]);
+                    weight[k * n + i] =
+                        similarity_weight(source_body[i], normal, keyframe.points()[static_cast<std::size_t>(j)]);
             }
         }
     });
