@@ -96,14 +96,16 @@ def cpu(name):
     return float(u) + float(s_)
 lines.append("CPU time per frame (user + sys of the whole process, /usr/bin/time), and what it implies on 2 free cores:")
 lines.append("")
-lines.append("| image | decode only (ms CPU/frame) | `lodestar run` (ms CPU/frame) | serial stage (bench_stages mean, ms) | decode bound, 2 cores (frames/s) | pipeline bound, 2 cores (frames/s) |")
+# The pipeline bound is two cores over the CPU time per frame: the serial stage is not a bound of its own any more,
+# since the free thread runs chunks of its association and residual evaluation (src/stages/parallel_for.hpp).
+lines.append("| image | decode only (ms CPU/frame) | `lodestar run` (ms CPU/frame) | serial stage on one thread (bench_stages mean, ms) | decode bound, 2 cores (frames/s) | pipeline bound by CPU time, 2 cores (frames/s) |")
 lines.append("|---|---|---|---|---|---|")
 for seq, px, n in (("s1024", 1024, int(n1024)), ("s2048", 2048, int(n2048))):
     dec = 1e3 * cpu(f"decode_{seq}_t2.time") / (3 * n)
     run = 1e3 * cpu(f"run_{seq}_t2.time") / n
     st = load(f"stages_{seq}.json")["stages"]
     serial = st["odometry (surface + registration)"]["mean_ms"] + st["correlation"]["mean_ms"]
-    lines.append(f"| {px} px | {dec:.2f} | {run:.2f} | {serial:.2f} | {2e3 / dec:.0f} | {min(2e3 / run, 1e3 / serial):.0f} |")
+    lines.append(f"| {px} px | {dec:.2f} | {run:.2f} | {serial:.2f} | {2e3 / dec:.0f} | {2e3 / run:.0f} |")
 lines.append("")
 lines.append("Per-stage wall-clock times inside `lodestar run` at 2 threads (summary.json, ms; contended by the other stages):")
 lines.append("")

@@ -5,10 +5,11 @@
 #   scripts/fuzz.sh --long [--runs N]         the long run: N executions per target (default 10,000,000)
 #
 # Options: --time S (seconds per target; in --long a cap besides --runs), --targets "a b" (names without
-# fuzz_), --parallel P (targets run at once, default 1), --no-build, --summary (only print the table of the
-# last run from the logs). Everything goes under build-fuzz/:
-# seeds/ (made by fuzz_make_seeds from the simulator, the writers and ../shared/data when present),
-# corpus/<target>/ (grows across runs), artifacts/<target>/ (crash, leak, timeout and oom inputs),
+# fuzz_), --parallel P (targets run at once, default 1), --timeout S (an input slower than this is a finding;
+# default 10; libFuzzer measures wall time, so raise it when the fuzzers share a loaded machine or run under
+# nice), --no-build, --summary (only print the table of the last run from the logs).
+# Everything goes under build-fuzz/: seeds/ (made by fuzz_make_seeds from the simulator, the writers and
+# ../shared/data when present), corpus/<target>/ (grows across runs), artifacts/<target>/ (crash, leak, timeout and oom inputs),
 # (inputs that once broke a parser, tests/fuzz/regressions/<target>/, are replayed at every start),
 # logs/<target>.log and summary.md. Exits non-zero when any target found a crash, leak, timeout or oom.
 set -euo pipefail
@@ -20,6 +21,7 @@ MODE=short
 RUNS=10000000
 TIME=""
 PARALLEL=1
+UNIT_TIMEOUT=10
 BUILD_FIRST=1
 SUMMARY_ONLY=0
 TARGETS="config_yaml meta_yaml timestamps azimuth_times trajectory oxford_polar png_frame navico_frame pcap spoke_protocol"
@@ -31,9 +33,10 @@ while [[ $# -gt 0 ]]; do
         --time) TIME="$2"; shift ;;
         --targets) TARGETS="$2"; shift ;;
         --parallel) PARALLEL="$2"; shift ;;
+        --timeout) UNIT_TIMEOUT="$2"; shift ;;
         --no-build) BUILD_FIRST=0 ;;
         --summary) SUMMARY_ONLY=1 ;;
-        -h|--help) sed -n '2,13p' "$0"; exit 0 ;;
+        -h|--help) sed -n '2,14p' "$0"; exit 0 ;;
         *) echo "fuzz.sh: unknown option $1" >&2; exit 2 ;;
     esac
     shift
@@ -90,7 +93,7 @@ run_target() {
     local t="$1"
     local corpus="$BUILD/corpus/$t" artifacts="$BUILD/artifacts/$t/" log="$BUILD/logs/$t.log"
     mkdir -p "$corpus" "$artifacts"
-    local args=(-max_len="$(max_len "$t")" -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout=10
+    local args=(-max_len="$(max_len "$t")" -rss_limit_mb=2048 -malloc_limit_mb=1024 -timeout="$UNIT_TIMEOUT"
         -print_final_stats=1 -artifact_prefix="$artifacts")
     if [[ "$MODE" == long ]]; then
         args+=(-runs="$RUNS")

@@ -191,7 +191,11 @@ void eliminate_overlap(PipelineState& st, FrameWork& w) {
                 w.stale = detect_stale_sectors(st.prev_image, w.frame.image, w.kit->overlap_sectors, cfg);
             w.has_stale = true;
         }
-        st.prev_image = w.frame.image;
+        // A copy into the stage's own buffer (reused frame after frame), not a second reference: an image buffer
+        // then has one owner, the frame, and is freed downstream of every stage that reads it. With a shared
+        // reference, the last release could come from this stage on another thread, ordered only by OpenCV's
+        // reference count, which ThreadSanitizer cannot see in the uninstrumented libopencv_core.
+        w.frame.image.copyTo(st.prev_image);
         st.prev_times = w.frame.azimuth_times;
         st.has_prev = true;
     });
@@ -222,7 +226,6 @@ void describe(FrameWork& w) {
     });
 }
 
-/// The one serial algorithm: LodeStar correlation with the previous frame (Eq. 2) and registration.
 /// The serial stage's loops in chunks on the threads of the current arena that are free (serial on one
 /// thread). Isolated: while it waits for a chunk another thread took, the registration thread runs only chunks
 /// of its own loop, never an unrelated task of the graph (a decode would hold up the one serial stage).
@@ -235,6 +238,7 @@ ParallelFor arena_parallel_for() {
     });
 }
 
+/// The one serial algorithm: LodeStar correlation with the previous frame (Eq. 2) and registration.
 OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<RotationEstimate>& lodestar) {
     OdometryOutput out;
     run_stage(w, Stage::Registration, "registration", [&] {
