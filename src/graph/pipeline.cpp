@@ -357,7 +357,7 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
         // The one serial stage sets the throughput, so it runs at a high priority: a thread that becomes free
         // takes the next registration before any other ready task. Without it, the thread that finished a
         // registration went on down the chain (map points, output) or to a decode while the next frame waited
-        // (1 -> 2 threads at 1024 px: x1.10 without, x1.25-1.5 with, perf/RESULTS.md).
+        // (perf/RESULTS.md, "Session 3").
         flow::function_node<WorkPtr, WorkPtr> registration(
             g, flow::serial, [&st](WorkPtr w) {
                 auto outcome = std::make_shared<FrameOutcome>();

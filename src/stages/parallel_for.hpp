@@ -1,7 +1,7 @@
 #pragma once
 // Data parallelism inside a stage without tying the stage to a threading library: a stage splits its loop into
 // fixed chunks and hands them to a ParallelFor, which the pipeline backs with its thread pool (src/graph) and
-// which runs them serially by default (tests, tools, the first frame).
+// which runs them serially by default (tests, tools, a pipeline of one thread).
 //
 // The chunks are fixed by the element count and the grain alone, never by the number of threads, and a stage
 // only uses ParallelFor for loops whose every element writes its own result: so a stage gives the same answer,
@@ -39,8 +39,6 @@ public:
         }
         executor_(chunks, run_chunk);
     }
-
-    bool is_serial() const { return !executor_; }
 
 private:
     Executor executor_;
