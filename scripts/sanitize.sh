@@ -95,10 +95,12 @@ int main() { std::thread t([] { ++shared; }); ++shared; t.join(); return shared 
     # run_job and open_stream_source in tests/, and tbb/std::thread in src/): every flow-graph test
     # (test_graph_*, some through the lodestar binary; the simulator's TBB pipeline in simulate_to_sequence),
     # the TCP reader and UDP receiver threads of the stream sources (test_io_tcp_stream, test_io_navico_live,
-    # test_io_stream_*), and the concurrent-use tests of the simulator and the descriptor.
+    # test_io_stream_*), the concurrent-use tests of the simulator and the descriptor, and the stages' chunked loops
+    # run on one std::thread per chunk (test_stages_descriptor, test_stages_registration).
     tests=()
     for f in tests/test_graph_*.cpp tests/test_io_stream_*.cpp tests/test_io_tcp_stream.cpp \
-             tests/test_io_navico_live.cpp tests/test_sim_simulator.cpp tests/test_stages_descriptor.cpp; do
+             tests/test_io_navico_live.cpp tests/test_sim_simulator.cpp tests/test_stages_descriptor.cpp \
+             tests/test_stages_registration.cpp; do
         if [ -f "$f" ]; then tests+=("$(basename "$f" .cpp)"); fi
     done
     # Debian's libtbb is not instrumented: TSan cannot see the synchronisation inside its scheduler, so every

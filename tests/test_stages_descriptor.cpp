@@ -15,6 +15,7 @@
 
 #include "model/config.hpp"
 #include "stages/descriptor.hpp"
+#include "stages/polar_lookup.hpp"
 #include "stages/scan_conversion.hpp"
 #include "test_support.hpp"
 
@@ -173,6 +174,34 @@ TEST_CASE("sparse ray sums equal the dense bilinear polar resampling (Eq. 1)") {
     cv::randu(noise, 0, 256);
     const DescriptorExtractor extractor(meta, cfg);
     CHECK(max_relative_difference(extractor.compute(noise), compute_descriptor_dense(noise, meta, cfg)) < 1e-5);
+}
+
+TEST_CASE("lookup tables are the same, bit for bit, built serially, with chunks reversed and on concurrent threads") {
+    // Off-centre radar and an odd size, so that no chunk boundary lines up with a symmetry of the geometry.
+    RadarMeta meta = square_meta(301, 3.0);
+    meta.center_x_px = 140.25;
+    meta.center_y_px = 163.5;
+    const DescriptorConfig cfg = resolved_descriptor(meta);
+    cv::Mat noise(301, 301, CV_8UC1);
+    cv::randu(noise, 0, 256);
+    const DescriptorExtractor serial(meta, cfg);
+    const Descriptor expected = serial.compute(noise);
+    const PixelPolarTable polar_serial(meta);
+    const PixelSectorMap sectors_serial(meta, 256);
+    const std::size_t pixels = 301 * 301;
+    int calls = 0;
+    for (const ParallelFor& parallel : {test::reversed_chunks(&calls), test::thread_per_chunk(&calls)}) {
+        calls = 0;
+        const DescriptorExtractor extractor(meta, cfg, parallel);
+        CHECK(calls == 5);  // intervals, zeroing, ray samples, trimming, copying
+        CHECK(extractor.entries() == serial.entries());
+        CHECK(extractor.compute(noise).ray_sum == expected.ray_sum);  // every pixel non-zero: every entry used
+        const PixelPolarTable polar(meta, parallel);
+        CHECK(std::memcmp(polar.data(), polar_serial.data(), 2 * pixels * sizeof(float)) == 0);
+        const PixelSectorMap sectors(meta, 256, parallel);
+        CHECK(std::memcmp(sectors.data(), sectors_serial.data(), pixels * sizeof(std::uint16_t)) == 0);
+        CHECK(calls == 7);
+    }
 }
 
 TEST_CASE("descriptor bins run counter-clockwise from the bow") {

@@ -12,6 +12,7 @@
 #include "stages/registration.hpp"
 #include "stages/surface_points.hpp"
 #include "stages_synthetic_world.hpp"
+#include "test_support.hpp"
 
 using namespace lodestar;
 
@@ -250,9 +251,7 @@ TEST_CASE("Ceres and the hand-written Gauss-Newton reach the same minimum of Eqs
 
 TEST_CASE("ParallelFor covers [0, count) once in fixed chunks, whatever runs them") {
     std::vector<std::pair<std::size_t, std::size_t>> seen;
-    const ParallelFor reversed([&](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
-        for (std::size_t c = chunks; c-- > 0;) run_chunk(c);
-    });
+    const ParallelFor reversed = test::reversed_chunks();
     reversed(10, 3, [&](std::size_t begin, std::size_t end) { seen.emplace_back(begin, end); });
     CHECK(seen == std::vector<std::pair<std::size_t, std::size_t>>{{9, 10}, {6, 9}, {3, 6}, {0, 3}});
     seen.clear();
@@ -275,16 +274,8 @@ TEST_CASE("the registration is the same, bit for bit, serially, with chunks reve
     REQUIRE(source.size() > 512);  // two chunks of association or more, and (3 keyframes) of evaluation
 
     int parallel_calls = 0;
-    const ParallelFor reversed([&](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
-        ++parallel_calls;
-        for (std::size_t c = chunks; c-- > 0;) run_chunk(c);
-    });
-    const ParallelFor threads([&](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
-        ++parallel_calls;
-        std::vector<std::thread> pool;
-        for (std::size_t c = 0; c < chunks; ++c) pool.emplace_back(run_chunk, c);
-        for (std::thread& t : pool) t.join();
-    });
+    const ParallelFor reversed = test::reversed_chunks(&parallel_calls);
+    const ParallelFor threads = test::thread_per_chunk(&parallel_calls);
     for (const SolverType solver : {SolverType::Ceres, SolverType::GaussNewton}) {
         RegistrationConfig config = registration_config(CostType::PointToLine, LossType::Cauchy);
         config.solver = solver;

@@ -6,8 +6,11 @@
 #include <functional>
 #include <random>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "model/frame.hpp"
+#include "stages/parallel_for.hpp"
 
 namespace lodestar::test {
 
@@ -36,6 +39,23 @@ inline RadarMeta square_meta(int size, double resolution, ContourRcs rcs = Conto
     m.image_size_px = size;
     m.contour_rcs = rcs;
     return m;
+}
+
+/// ParallelFor executors that a stage must give the same answer under, bit for bit: the chunks in reverse
+/// order, and every chunk on its own std::thread at once. `calls` (if given) counts the loops handed over.
+inline ParallelFor reversed_chunks(int* calls = nullptr) {
+    return ParallelFor([calls](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
+        if (calls) ++*calls;
+        for (std::size_t c = chunks; c-- > 0;) run_chunk(c);
+    });
+}
+inline ParallelFor thread_per_chunk(int* calls = nullptr) {
+    return ParallelFor([calls](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
+        if (calls) ++*calls;
+        std::vector<std::thread> pool;
+        for (std::size_t c = 0; c < chunks; ++c) pool.emplace_back(run_chunk, c);
+        for (std::thread& t : pool) t.join();
+    });
 }
 
 /// A fresh, empty scratch directory under the build tree, removed when the object dies.

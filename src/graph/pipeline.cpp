@@ -33,13 +33,15 @@ struct StageKit {
     DescriptorCorrelator correlator;
     PixelSectorMap overlap_sectors;
 
-    StageKit(const RadarMeta& m, const Config& c)
+    /// The lookup tables are built on `parallel`: the geometry's first frame waits for them in the ordered
+    /// overlap stage, and so does every frame behind it (see perf/RESULTS.md, session 4), so every thread helps.
+    StageKit(const RadarMeta& m, const Config& c, const ParallelFor& parallel)
         : meta(m),
           config(resolve(c, m)),
-          features(m, config.features),
-          descriptor(m, config.descriptor),
+          features(m, config.features, parallel),
+          descriptor(m, config.descriptor, parallel),
           correlator(config.descriptor.azimuth_bins, config.descriptor),
-          overlap_sectors(m, config.overlap.sectors) {}
+          overlap_sectors(m, config.overlap.sectors, parallel) {}
 };
 
 bool same_geometry(const RadarMeta& a, const RadarMeta& b) {
@@ -116,9 +118,9 @@ struct PipelineState {
     PipelineState(io::FrameSource& s, const Config& c, const PipelineControl& ctl)
         : source(s), config(c), control(ctl) {}
 
-    std::shared_ptr<const StageKit> kit_for(const RadarMeta& meta) {
+    std::shared_ptr<const StageKit> kit_for(const RadarMeta& meta, const ParallelFor& parallel) {
         if (!kit || !same_geometry(kit->meta, meta)) {
-            kit = std::make_shared<const StageKit>(meta, config);
+            kit = std::make_shared<const StageKit>(meta, config, parallel);
             if (!stats.config_resolved) {
                 stats.effective_config = kit->config;
                 stats.config_resolved = true;
@@ -180,9 +182,22 @@ void decode(FrameWork& w) {
     w.source = io::SourceFrame{};  // release the encoded bytes
 }
 
+/// The loops of the serial stage (and of the lookup tables the ordered overlap stage builds for a new geometry)
+/// in chunks on the threads of the current arena that are free (serial on one thread). Isolated: while it waits
+/// for a chunk another thread took, the calling thread runs only chunks of its own loop, never an unrelated task
+/// of the graph (a decode would hold up the one serial stage).
+ParallelFor arena_parallel_for() {
+    if (oneapi::tbb::this_task_arena::max_concurrency() <= 1) return ParallelFor{};
+    return ParallelFor([](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
+        oneapi::tbb::this_task_arena::isolate([&] {
+            oneapi::tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) { run_chunk(c); });
+        });
+    });
+}
+
 void eliminate_overlap(PipelineState& st, FrameWork& w) {
     run_stage(w, Stage::Overlap, "overlap", [&] {
-        w.kit = st.kit_for(w.frame.meta);
+        w.kit = st.kit_for(w.frame.meta, arena_parallel_for());
         const OverlapConfig& cfg = w.kit->config.overlap;
         if (cfg.enabled && st.has_prev) {
             if (!w.frame.azimuth_times.empty() && !st.prev_times.empty())
@@ -226,17 +241,6 @@ void describe(FrameWork& w) {
     });
 }
 
-/// The serial stage's loops in chunks on the threads of the current arena that are free (serial on one
-/// thread). Isolated: while it waits for a chunk another thread took, the registration thread runs only chunks
-/// of its own loop, never an unrelated task of the graph (a decode would hold up the one serial stage).
-ParallelFor arena_parallel_for() {
-    if (oneapi::tbb::this_task_arena::max_concurrency() <= 1) return ParallelFor{};
-    return ParallelFor([](std::size_t chunks, const std::function<void(std::size_t)>& run_chunk) {
-        oneapi::tbb::this_task_arena::isolate([&] {
-            oneapi::tbb::parallel_for(std::size_t{0}, chunks, [&](std::size_t c) { run_chunk(c); });
-        });
-    });
-}
 
 /// The one serial algorithm: LodeStar correlation with the previous frame (Eq. 2) and registration.
 OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<RotationEstimate>& lodestar) {

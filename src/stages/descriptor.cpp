@@ -89,7 +89,9 @@ double Descriptor::bin_width_rad() const { return ray_sum.empty() ? 0.0 : kTwoPi
 // ---------------------------------------------------------------------------------------------------------------
 // Eq. 1, sparse exact form.
 
-DescriptorExtractor::DescriptorExtractor(const RadarMeta& meta, const DescriptorConfig& resolved) : meta_(meta) {
+DescriptorExtractor::DescriptorExtractor(const RadarMeta& meta, const DescriptorConfig& resolved,
+                                         const ParallelFor& parallel)
+    : meta_(meta) {
     check_descriptor_config(meta, resolved, "DescriptorExtractor");
     bins_ = resolved.azimuth_bins;
     const int n_img = meta.image_size_px;
@@ -99,99 +101,111 @@ DescriptorExtractor::DescriptorExtractor(const RadarMeta& meta, const Descriptor
     const double r_min_px = resolved.min_range_m / res;
     const double r_max_px = resolved.max_range_m / res;
     const int samples = samples_per_ray(resolved);
+    // Every pass writes per-pixel or per-(pixel, bin) slots only, so its chunks may run in any order or at once;
+    // each slot sees the same floating-point operations in the same order as serially (bit-identical tables).
+    constexpr std::size_t kRowGrain = 16, kBinGrain = 64, kPixelGrain = std::size_t{1} << 16;
 
     // Pass 1: a conservative circular bin interval per pixel. A sample contributes to a pixel only if it lies in
     // the open 2 x 2 px square around the pixel centre, which is inside the circle of radius sqrt(2) around it:
-    // the rays through that circle span a0 +- asin(sqrt(2) / d).
+    // the rays through that circle span a0 +- asin(sqrt(2) / d). The interval lengths go into wide_offset[k + 1]
+    // and become offsets by a prefix sum.
     std::vector<std::uint32_t> wide_offset(n_px + 1, 0);
     std::vector<std::uint16_t> wide_first(n_px, 0);
     const double reach = std::sqrt(2.0);
-    for (int r = 0; r < n_img; ++r) {
-        for (int c = 0; c < n_img; ++c) {
-            const std::size_t k = static_cast<std::size_t>(r) * n_img + c;
-            const double x = meta.center_y_px - r;
-            const double y = meta.center_x_px - c;
-            const double d = std::hypot(x, y);
-            int count = 0;
-            int first = 0;
-            if (d - reach <= r_max_px && d + reach >= r_min_px) {
-                if (d <= reach * 1.0001) {
-                    count = bins_;
-                } else {
-                    double a0 = std::atan2(y, x);
-                    const double half = std::asin(std::min(1.0, reach / d));
-                    const long lo = static_cast<long>(std::floor((a0 - half) / bin_width)) - 1;
-                    const long hi = static_cast<long>(std::ceil((a0 + half) / bin_width)) + 1;
-                    const long span = hi - lo + 1;
-                    if (span >= bins_) {
+    parallel(static_cast<std::size_t>(n_img), kRowGrain, [&](std::size_t row_begin, std::size_t row_end) {
+        for (int r = static_cast<int>(row_begin); r < static_cast<int>(row_end); ++r) {
+            for (int c = 0; c < n_img; ++c) {
+                const std::size_t k = static_cast<std::size_t>(r) * n_img + c;
+                const double x = meta.center_y_px - r;
+                const double y = meta.center_x_px - c;
+                const double d = std::hypot(x, y);
+                int count = 0;
+                int first = 0;
+                if (d - reach <= r_max_px && d + reach >= r_min_px) {
+                    if (d <= reach * 1.0001) {
                         count = bins_;
                     } else {
-                        count = static_cast<int>(span);
-                        first = static_cast<int>(((lo % bins_) + bins_) % bins_);
+                        double a0 = std::atan2(y, x);
+                        const double half = std::asin(std::min(1.0, reach / d));
+                        const long lo = static_cast<long>(std::floor((a0 - half) / bin_width)) - 1;
+                        const long hi = static_cast<long>(std::ceil((a0 + half) / bin_width)) + 1;
+                        const long span = hi - lo + 1;
+                        if (span >= bins_) {
+                            count = bins_;
+                        } else {
+                            count = static_cast<int>(span);
+                            first = static_cast<int>(((lo % bins_) + bins_) % bins_);
+                        }
                     }
                 }
+                wide_first[k] = static_cast<std::uint16_t>(first);
+                wide_offset[k + 1] = static_cast<std::uint32_t>(count);
             }
-            wide_first[k] = static_cast<std::uint16_t>(first);
-            wide_offset[k + 1] = wide_offset[k] + static_cast<std::uint32_t>(count);
         }
-    }
+    });
+    for (std::size_t k = 0; k < n_px; ++k) wide_offset[k + 1] += wide_offset[k];
 
-    // Pass 2: accumulate the bilinear weights times the step of every sample of every ray.
-    std::vector<float> wide_weight(wide_offset[n_px], 0.0f);
+    // Pass 2: accumulate the bilinear weights times the step of every sample of every ray. Bin t writes only
+    // slot (t - first) mod bins of each pixel it touches, so rays of different bins never write the same slot.
+    const std::size_t wide_total = wide_offset[n_px];
+    std::unique_ptr<float[]> wide_weight(new float[wide_total]);
+    parallel(wide_total, kPixelGrain * 16, [&](std::size_t begin, std::size_t end) {
+        std::fill(wide_weight.get() + begin, wide_weight.get() + end, 0.0f);
+    });
     const double step = resolved.range_step_m;
-    for (int t = 0; t < bins_; ++t) {
-        const double theta = bin_width * t;
-        const double s = std::sin(theta);
-        const double co = std::cos(theta);
-        for (int j = 0; j < samples; ++j) {
-            const double rp = (resolved.min_range_m + j * step) / res;
-            const double col = meta.center_x_px - rp * s;
-            const double row = meta.center_y_px - rp * co;
-            for_each_bilinear(col, row, [&](int pc, int pr, double w) {
-                if (w <= 0.0 || pc < 0 || pr < 0 || pc >= n_img || pr >= n_img) return;
-                const std::size_t k = static_cast<std::size_t>(pr) * n_img + pc;
-                const int count = static_cast<int>(wide_offset[k + 1] - wide_offset[k]);
-                const int idx = ((t - wide_first[k]) % bins_ + bins_) % bins_;
-                if (idx >= count)
-                    throw std::logic_error("DescriptorExtractor: sample outside the precomputed bin interval");
-                wide_weight[wide_offset[k] + idx] += static_cast<float>(w * step);
-            });
+    parallel(static_cast<std::size_t>(bins_), kBinGrain, [&](std::size_t bin_begin, std::size_t bin_end) {
+        for (int t = static_cast<int>(bin_begin); t < static_cast<int>(bin_end); ++t) {
+            const double theta = bin_width * t;
+            const double s = std::sin(theta);
+            const double co = std::cos(theta);
+            for (int j = 0; j < samples; ++j) {
+                const double rp = (resolved.min_range_m + j * step) / res;
+                const double col = meta.center_x_px - rp * s;
+                const double row = meta.center_y_px - rp * co;
+                for_each_bilinear(col, row, [&](int pc, int pr, double w) {
+                    if (w <= 0.0 || pc < 0 || pr < 0 || pc >= n_img || pr >= n_img) return;
+                    const std::size_t k = static_cast<std::size_t>(pr) * n_img + pc;
+                    const int count = static_cast<int>(wide_offset[k + 1] - wide_offset[k]);
+                    int idx = t - wide_first[k];  // (t - first) mod bins, both in [0, bins)
+                    if (idx < 0) idx += bins_;
+                    if (idx >= count)
+                        throw std::logic_error("DescriptorExtractor: sample outside the precomputed bin interval");
+                    wide_weight[wide_offset[k] + idx] += static_cast<float>(w * step);
+                });
+            }
         }
-    }
+    });
 
-    // Pass 3: trim the zero weights at both ends of every interval.
+    // Pass 3: trim the zero weights at both ends of every interval (lengths into offset_[k + 1], then a prefix
+    // sum), then copy the kept weights.
     offset_.assign(n_px + 1, 0);
     first_bin_.assign(n_px, 0);
-    std::size_t kept = 0;
-    for (std::size_t k = 0; k < n_px; ++k) {
-        std::uint32_t b = wide_offset[k];
-        std::uint32_t e = wide_offset[k + 1];
-        const std::uint32_t full = e - b;
-        while (b < e && wide_weight[b] == 0.0f) ++b;
-        while (e > b && wide_weight[e - 1] == 0.0f) --e;
-        // A full-circle interval keeps its length so that the wrap-around indexing stays simple.
-        if (full == static_cast<std::uint32_t>(bins_) && e > b) {
-            b = wide_offset[k];
-            e = wide_offset[k + 1];
+    std::vector<std::uint32_t> kept_begin(n_px, 0);
+    parallel(n_px, kPixelGrain, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t k = begin; k < end; ++k) {
+            const std::uint32_t b0 = wide_offset[k];
+            std::uint32_t b = b0;
+            std::uint32_t e = wide_offset[k + 1];
+            const std::uint32_t full = e - b;
+            while (b < e && wide_weight[b] == 0.0f) ++b;
+            while (e > b && wide_weight[e - 1] == 0.0f) --e;
+            // A full-circle interval keeps its length so that the wrap-around indexing stays simple.
+            if (full == static_cast<std::uint32_t>(bins_) && e > b) {
+                b = wide_offset[k];
+                e = wide_offset[k + 1];
+            }
+            first_bin_[k] = static_cast<std::uint16_t>((wide_first[k] + (b - b0)) % bins_);
+            kept_begin[k] = b;
+            offset_[k + 1] = e - b;
         }
-        kept += e - b;
-    }
-    weight_.reserve(kept);
-    for (std::size_t k = 0; k < n_px; ++k) {
-        std::uint32_t b = wide_offset[k];
-        std::uint32_t e = wide_offset[k + 1];
-        const std::uint32_t full = e - b;
-        const std::uint32_t b0 = b;
-        while (b < e && wide_weight[b] == 0.0f) ++b;
-        while (e > b && wide_weight[e - 1] == 0.0f) --e;
-        if (full == static_cast<std::uint32_t>(bins_) && e > b) {
-            b = wide_offset[k];
-            e = wide_offset[k + 1];
-        }
-        first_bin_[k] = static_cast<std::uint16_t>((wide_first[k] + (b - b0)) % bins_);
-        weight_.insert(weight_.end(), wide_weight.begin() + b, wide_weight.begin() + e);
-        offset_[k + 1] = static_cast<std::uint32_t>(weight_.size());
-    }
+    });
+    for (std::size_t k = 0; k < n_px; ++k) offset_[k + 1] += offset_[k];
+    weight_.resize(offset_[n_px]);
+    parallel(n_px, kPixelGrain, [&](std::size_t begin, std::size_t end) {
+        for (std::size_t k = begin; k < end; ++k)
+            std::copy(wide_weight.get() + kept_begin[k], wide_weight.get() + kept_begin[k] + (offset_[k + 1] - offset_[k]),
+                      weight_.begin() + offset_[k]);
+    });
 }
 
 std::size_t DescriptorExtractor::memory_bytes() const {

@@ -46,6 +46,7 @@
 #include "model/config.hpp"
 #include "model/frame.hpp"
 #include "stages/overlap.hpp"
+#include "stages/parallel_for.hpp"
 
 namespace lodestar {
 
@@ -62,8 +63,10 @@ struct Descriptor {
 class DescriptorExtractor {
 public:
     /// `resolved` must have min_range_m, max_range_m and range_step_m filled (see `resolve()`).
-    /// Throws std::invalid_argument for an invalid geometry or configuration.
-    DescriptorExtractor(const RadarMeta& meta, const DescriptorConfig& resolved);
+    /// Throws std::invalid_argument for an invalid geometry or configuration. The tables are built in chunks on
+    /// `parallel` (the same tables, bit for bit, whatever runs the chunks).
+    DescriptorExtractor(const RadarMeta& meta, const DescriptorConfig& resolved,
+                        const ParallelFor& parallel = ParallelFor{});
 
     /// Descriptor of a CV_8UC1 image of this geometry; throws std::invalid_argument otherwise.
     Descriptor compute(const cv::Mat& image) const;

@@ -146,8 +146,8 @@ PointCloud extract_features(const cv::Mat& image, const PixelPolarTable& table, 
     });
 }
 
-FeatureExtractor::FeatureExtractor(const RadarMeta& meta, const FeatureConfig& resolved)
-    : config_(resolved), table_(meta) {
+FeatureExtractor::FeatureExtractor(const RadarMeta& meta, const FeatureConfig& resolved, const ParallelFor& parallel)
+    : config_(resolved), table_(meta, parallel) {
     check_feature_config(resolved);
 }
 

@@ -49,7 +49,8 @@ PointCloud extract_features(const cv::Mat& image, const PixelPolarTable& table, 
 /// and may be called concurrently.
 class FeatureExtractor {
 public:
-    FeatureExtractor(const RadarMeta& meta, const FeatureConfig& resolved);
+    /// The pixel table is built on `parallel` (see PixelPolarTable).
+    FeatureExtractor(const RadarMeta& meta, const FeatureConfig& resolved, const ParallelFor& parallel = ParallelFor{});
     PointCloud extract(const cv::Mat& image, const StaleSectors* stale) const;
     const FeatureConfig& config() const { return config_; }
     const PixelPolarTable& table() const { return table_; }

@@ -6,23 +6,29 @@
 
 namespace lodestar {
 
-PixelPolarTable::PixelPolarTable(const RadarMeta& meta) : meta_(meta) {
+/// Image rows per chunk of the parallel table construction.
+constexpr std::size_t kRowGrain = 32;
+
+PixelPolarTable::PixelPolarTable(const RadarMeta& meta, const ParallelFor& parallel) : meta_(meta) {
     if (meta.image_size_px <= 0 || !(meta.resolution_m_per_px > 0.0))
         throw std::invalid_argument(fmt::format("PixelPolarTable: invalid image geometry (size {} px, {} m/px)",
                                                 meta.image_size_px, meta.resolution_m_per_px));
     const int n = meta.image_size_px;
     const std::size_t count = static_cast<std::size_t>(n) * static_cast<std::size_t>(n);
     polar_.resize(2 * count);
-    for (int r = 0; r < n; ++r) {
-        for (int c = 0; c < n; ++c) {
-            const std::size_t k = static_cast<std::size_t>(r) * n + c;
-            polar_[2 * k] = pixel_azimuth_rad(meta, c, r);
-            polar_[2 * k + 1] = pixel_range_m(meta, c, r);
+    parallel(static_cast<std::size_t>(n), kRowGrain, [&](std::size_t row_begin, std::size_t row_end) {
+        for (int r = static_cast<int>(row_begin); r < static_cast<int>(row_end); ++r) {
+            for (int c = 0; c < n; ++c) {
+                const std::size_t k = static_cast<std::size_t>(r) * n + c;
+                polar_[2 * k] = pixel_azimuth_rad(meta, c, r);
+                polar_[2 * k + 1] = pixel_range_m(meta, c, r);
+            }
         }
-    }
+    });
 }
 
-PixelSectorMap::PixelSectorMap(const RadarMeta& meta, int sectors) : meta_(meta), sectors_(sectors) {
+PixelSectorMap::PixelSectorMap(const RadarMeta& meta, int sectors, const ParallelFor& parallel)
+    : meta_(meta), sectors_(sectors) {
     if (meta.image_size_px <= 0 || !(meta.resolution_m_per_px > 0.0))
         throw std::invalid_argument(fmt::format("PixelSectorMap: invalid image geometry (size {} px, {} m/px)",
                                                 meta.image_size_px, meta.resolution_m_per_px));
@@ -30,10 +36,12 @@ PixelSectorMap::PixelSectorMap(const RadarMeta& meta, int sectors) : meta_(meta)
         throw std::invalid_argument(fmt::format("PixelSectorMap: {} sectors outside 1..65535", sectors));
     const int n = meta.image_size_px;
     sector_.resize(static_cast<std::size_t>(n) * static_cast<std::size_t>(n));
-    for (int r = 0; r < n; ++r)
-        for (int c = 0; c < n; ++c)
-            sector_[static_cast<std::size_t>(r) * n + c] =
-                static_cast<std::uint16_t>(azimuth_sector(pixel_azimuth_rad(meta, c, r), sectors));
+    parallel(static_cast<std::size_t>(n), kRowGrain, [&](std::size_t row_begin, std::size_t row_end) {
+        for (int r = static_cast<int>(row_begin); r < static_cast<int>(row_end); ++r)
+            for (int c = 0; c < n; ++c)
+                sector_[static_cast<std::size_t>(r) * n + c] =
+                    static_cast<std::uint16_t>(azimuth_sector(pixel_azimuth_rad(meta, c, r), sectors));
+    });
 }
 
 bool PixelPolarTable::matches(const RadarMeta& meta) const {

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "model/frame.hpp"
+#include "stages/parallel_for.hpp"
 
 namespace lodestar {
 
@@ -53,7 +54,8 @@ inline int azimuth_sector(double azimuth_rad, int sectors) {
 class PixelPolarTable {
 public:
     /// Throws std::invalid_argument when the metadata does not describe an image (size or resolution <= 0).
-    explicit PixelPolarTable(const RadarMeta& meta);
+    /// The table is filled in chunks of rows on `parallel` (the same table whatever runs them).
+    explicit PixelPolarTable(const RadarMeta& meta, const ParallelFor& parallel = ParallelFor{});
 
     const RadarMeta& meta() const { return meta_; }
     int size_px() const { return meta_.image_size_px; }
@@ -76,7 +78,8 @@ private:
 class PixelSectorMap {
 public:
     /// Throws std::invalid_argument for an invalid geometry or a sector count outside 1..65535.
-    PixelSectorMap(const RadarMeta& meta, int sectors);
+    /// The map is filled in chunks of rows on `parallel`.
+    PixelSectorMap(const RadarMeta& meta, int sectors, const ParallelFor& parallel = ParallelFor{});
 
     const RadarMeta& meta() const { return meta_; }
     int sectors() const { return sectors_; }
