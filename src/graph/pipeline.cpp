@@ -241,7 +241,6 @@ void describe(FrameWork& w) {
     });
 }
 
-
 /// The one serial algorithm: LodeStar correlation with the previous frame (Eq. 2) and registration.
 OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<RotationEstimate>& lodestar) {
     OdometryOutput out;
