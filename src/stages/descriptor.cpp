@@ -103,7 +103,8 @@ DescriptorExtractor::DescriptorExtractor(const RadarMeta& meta, const Descriptor
     const int samples = samples_per_ray(resolved);
     // Every pass writes per-pixel or per-(pixel, bin) slots only, so its chunks may run in any order or at once;
     // each slot sees the same floating-point operations in the same order as serially (bit-identical tables).
-    constexpr std::size_t kRowGrain = 16, kBinGrain = 64, kPixelGrain = std::size_t{1} << 16;
+    constexpr std::size_t kRowGrain = 16, kBinGrain = 64, kPixelGrain = std::size_t{1} << 16,
+                          kWeightGrain = std::size_t{1} << 20;
 
     // Pass 1: a conservative circular bin interval per pixel. A sample contributes to a pixel only if it lies in
     // the open 2 x 2 px square around the pixel centre, which is inside the circle of radius sqrt(2) around it:
@@ -149,7 +150,7 @@ DescriptorExtractor::DescriptorExtractor(const RadarMeta& meta, const Descriptor
     // slot (t - first) mod bins of each pixel it touches, so rays of different bins never write the same slot.
     const std::size_t wide_total = wide_offset[n_px];
     std::unique_ptr<float[]> wide_weight(new float[wide_total]);
-    parallel(wide_total, kPixelGrain * 16, [&](std::size_t begin, std::size_t end) {
+    parallel(wide_total, kWeightGrain, [&](std::size_t begin, std::size_t end) {
         std::fill(wide_weight.get() + begin, wide_weight.get() + end, 0.0f);
     });
     const double step = resolved.range_step_m;
@@ -202,9 +203,10 @@ DescriptorExtractor::DescriptorExtractor(const RadarMeta& meta, const Descriptor
     for (std::size_t k = 0; k < n_px; ++k) offset_[k + 1] += offset_[k];
     weight_.resize(offset_[n_px]);
     parallel(n_px, kPixelGrain, [&](std::size_t begin, std::size_t end) {
-        for (std::size_t k = begin; k < end; ++k)
-            std::copy(wide_weight.get() + kept_begin[k], wide_weight.get() + kept_begin[k] + (offset_[k + 1] - offset_[k]),
-                      weight_.begin() + offset_[k]);
+        for (std::size_t k = begin; k < end; ++k) {
+            const float* kept = wide_weight.get() + kept_begin[k];
+            std::copy(kept, kept + (offset_[k + 1] - offset_[k]), weight_.begin() + offset_[k]);
+        }
     });
 }
 
