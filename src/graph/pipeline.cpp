@@ -276,7 +276,8 @@ OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<Rot
                               std::abs(lodestar->theta_rad) <= deg_to_rad(dc.max_rotation_deg);
             if (lodestar->valid) {
                 in.theta_L_rad = lodestar->theta_rad;
-                if (!curr.refreshed.empty() && prev.bin_times_s.size() == curr.bin_times_s.size()) {
+                if (!curr.refreshed.empty() && !curr.bin_times_s.empty() &&
+                    prev.bin_times_s.size() == curr.bin_times_s.size()) {
                     // Partial image: hand the odometry the rotation over the acquisition span itself.
                     double from = 0.0, to = 0.0;
                     std::size_t count = 0;
