@@ -30,6 +30,7 @@ std::atomic<int> g_stop_signal{0};
 constexpr int kExitInputError = 1;     ///< bad input, before or during the run
 constexpr int kExitOutputError = 3;    ///< an output could not be written (disk full, ...)
 constexpr int kExitUnreconciled = 4;   ///< the frame accounting does not add up (a defect)
+constexpr int kExitMostFramesFailed = 5;  ///< more than half of the frames failed registration (summary "health")
 constexpr int kExitSignalBase = 128;   ///< stopped by a signal: 128 + its number (130 SIGINT, 143 SIGTERM)
 
 extern "C" void on_signal(int signo) {
@@ -59,7 +60,7 @@ bool parse_on_off(const std::string& flag, const std::string& value) {
 
 /// Options that override the configuration, as given on the command line.
 struct ConfigFlags {
-    std::string preset = "simulator";
+    std::string preset;  ///< empty: implied by the input kind (run), else "simulator"
     std::string config_file;
     int threads = -1;
     std::string features, lodestar, overlap, cost, loss, solver, motion_compensation;
@@ -68,7 +69,9 @@ struct ConfigFlags {
     int max_in_flight = -1;
 
     void add_to(CLI::App& cmd) {
-        cmd.add_option("--preset", preset, "radar preset: simulator, pohang, oxford")->capture_default_str();
+        cmd.add_option("--preset", preset,
+                       "radar preset: simulator, pohang, oxford (default: implied by the input: oxford for Oxford "
+                       "polar scans, simulator otherwise)");
         cmd.add_option("--config", config_file, "YAML configuration (overrides the preset)");
         cmd.add_option("--threads", threads, "worker threads (0 = all cores)");
         cmd.add_option("--features", features, "kstrongest | contour | knearest | contour+knearest");
@@ -83,10 +86,11 @@ struct ConfigFlags {
         cmd.add_option("--max-in-flight", max_in_flight, "frames in flight in the pipeline (0 = 4 x threads)");
     }
 
-    Config build() const {
+    /// `implied_preset`: the preset to start from when --preset was not given.
+    Config build(const std::string& implied_preset = "simulator") const {
         Config c;
         try {
-            c = preset_config(preset);
+            c = preset_config(preset.empty() ? implied_preset : preset);
         } catch (const std::invalid_argument& e) {
             throw UsageError(e.what());
         }
@@ -158,7 +162,16 @@ int cmd_run(const std::string& input, const fs::path& output, const ConfigFlags&
     graph::RunRequest request;
     request.input = input;
     request.output_dir = output;
-    request.config = flags.build();
+    // The input decides the preset unless the user named one (a config file may still override every value).
+    std::string implied = "simulator";
+    if (flags.preset.empty()) {
+        const std::optional<io::SourceKind> kind = io::match_source_kind(input);
+        if (kind && !kind->preset.empty()) implied = kind->preset;
+        request.preset_reason = fmt::format("input kind '{}'", kind ? kind->name : std::string("unknown"));
+        std::fprintf(stderr, "lodestar: %s input: preset '%s' (choose another with --preset)\n",
+                     kind ? kind->name.c_str() : "unknown", implied.c_str());
+    }
+    request.config = flags.build(implied);
     meta.apply(request.source_options);
     if (!ground_truth.empty()) request.ground_truth = ground_truth;
     request.stop_requested = &g_stop;
@@ -184,6 +197,8 @@ int cmd_run(const std::string& input, const fs::path& output, const ConfigFlags&
                      report.accounting.mismatches.empty() ? "?" : report.accounting.mismatches.front().c_str());
         if (status == 0) status = kExitUnreconciled;
     }
+    for (const std::string& w : report.health.warnings) std::fprintf(stderr, "lodestar: warning: %s\n", w.c_str());
+    if (report.health.most_frames_failed && status == 0) status = kExitMostFramesFailed;
     if (report.interrupted) {
         const int signo = g_stop_signal.load();
         std::fprintf(stderr, "lodestar: stopped by %s after %llu frames; outputs written\n",

@@ -6,7 +6,9 @@
 #include <oneapi/tbb/parallel_for.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <algorithm>
 #include <chrono>
+#include <deque>
 #include <exception>
 #include <memory>
 #include <mutex>
@@ -14,8 +16,10 @@
 
 #include "stages/descriptor.hpp"
 #include "stages/features.hpp"
+#include "stages/lodestar_rotation.hpp"
 #include "stages/overlap.hpp"
 #include "stages/surface_points.hpp"
+#include "stages/sweep_timing.hpp"
 
 namespace lodestar::graph {
 
@@ -108,7 +112,9 @@ struct PipelineState {
     // Ordered overlap stage.
     std::shared_ptr<const StageKit> kit;
     cv::Mat prev_image;
-    AzimuthTimes prev_times;
+    AzimuthTimes prev_times;  ///< measured times of the previous image (empty when it had none)
+    double prev_stamp_s = 0.0;
+    std::deque<double> period_estimates;  ///< rotation periods from recent frame intervals (no period in the metadata)
     bool has_prev = false;
 
     // Serial registration stage.
@@ -195,12 +201,48 @@ ParallelFor arena_parallel_for() {
     });
 }
 
+/// Acquisition times for a frame whose source does not give them (stages/sweep_timing.hpp): from its stamp, the
+/// rotation period (the metadata's, else estimated from the frame interval) and, for a partial image, the arc
+/// refreshed since the previous image. Leaves the frame as it is when nothing is known (the first frame of a
+/// radar without a rotation period).
+void derive_sweep_timing(PipelineState& st, FrameWork& w) {
+    RadarFrame& f = w.frame;
+    const bool partial = w.has_stale && w.stale.count() > 0;
+    double fraction = 1.0;
+    if (partial)
+        fraction = refreshed_fraction_from_evidence(w.stale)
+                       .value_or(1.0 - static_cast<double>(w.stale.count()) / w.stale.sectors());
+    double period = f.meta.rotation_period_s;
+    if (!(period > 0.0) && st.has_prev) {
+        // The median of the recent intervals' estimates: one frame's refreshed fraction is noisy.
+        if (const auto p = rotation_period_from_interval(f.stamp_s - st.prev_stamp_s, fraction)) {
+            st.period_estimates.push_back(*p);
+            if (st.period_estimates.size() > 15) st.period_estimates.pop_front();
+        }
+        if (!st.period_estimates.empty()) {
+            std::vector<double> sorted(st.period_estimates.begin(), st.period_estimates.end());
+            std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+            period = sorted[sorted.size() / 2];
+            f.meta.rotation_period_s = period;  // the odometry de-skews and the LodeStar rescaling corrects skew
+        }
+    }
+    if (!(period > 0.0)) return;
+    double antenna_azimuth = 0.0;  // a full revolution: the seam at the bow (nothing says otherwise)
+    if (partial && st.has_prev) {
+        const double swept = std::clamp((f.stamp_s - st.prev_stamp_s) / period, 0.0, 1.0);
+        antenna_azimuth = antenna_azimuth_from_refresh(w.stale, swept).value_or(0.0);
+    }
+    const int bins = f.meta.spokes_per_revolution > 0 ? f.meta.spokes_per_revolution : 2048;
+    f.azimuth_times = derive_azimuth_times(bins, f.stamp_s, period, antenna_azimuth);
+}
+
 void eliminate_overlap(PipelineState& st, FrameWork& w) {
     run_stage(w, Stage::Overlap, "overlap", [&] {
         w.kit = st.kit_for(w.frame.meta, arena_parallel_for());
         const OverlapConfig& cfg = w.kit->config.overlap;
+        const bool measured_times = !w.frame.azimuth_times.empty() && !w.frame.azimuth_times.derived;
         if (cfg.enabled && st.has_prev) {
-            if (!w.frame.azimuth_times.empty() && !st.prev_times.empty())
+            if (measured_times && !st.prev_times.empty())
                 w.stale = stale_from_times(st.prev_times, w.frame.azimuth_times, cfg.sectors);
             else
                 w.stale = detect_stale_sectors(st.prev_image, w.frame.image, w.kit->overlap_sectors, cfg);
@@ -211,7 +253,9 @@ void eliminate_overlap(PipelineState& st, FrameWork& w) {
         // reference, the last release could come from this stage on another thread, ordered only by OpenCV's
         // reference count, which ThreadSanitizer cannot see in the uninstrumented libopencv_core.
         w.frame.image.copyTo(st.prev_image);
-        st.prev_times = w.frame.azimuth_times;
+        st.prev_times = measured_times ? w.frame.azimuth_times : AzimuthTimes{};
+        if (!measured_times) derive_sweep_timing(st, w);
+        st.prev_stamp_s = w.frame.stamp_s;
         st.has_prev = true;
     });
 }
@@ -260,39 +304,12 @@ OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<Rot
         if (w.has_stale && w.stale.sectors() > 0)
             in.refreshed_fraction = 1.0 - static_cast<double>(w.stale.count()) / w.stale.sectors();
         if (w.spectrum && st.prev_spectrum) {
-            const DescriptorSpectrum& prev = *st.prev_spectrum;
             const DescriptorSpectrum& curr = w.refreshed_spectrum ? *w.refreshed_spectrum : *w.spectrum;
-            lodestar = w.kit->correlator.correlate(prev, curr);
-            const double raw_theta = lodestar->theta_rad;
-            // The peak is the rotation between the two acquisitions of the compared azimuths (one revolution
-            // apart for a partial image): scale it to this frame interval, correcting the scan skew.
-            const double dt = w.frame.stamp_s - prev.stamp_s;
-            const double period = w.frame.meta.rotation_period_s;
-            double span = mean_acquisition_span(prev.bin_times_s, curr.bin_times_s, curr.refreshed);
-            if (!std::isfinite(span)) span = curr.refreshed.empty() || !(period > 0.0) ? dt : period;
-            lodestar->theta_rad = yaw_change_over_interval(lodestar->theta_rad, span, dt, period);
-            const DescriptorConfig& dc = w.kit->config.descriptor;
-            lodestar->valid = lodestar->confidence >= dc.min_confidence &&
-                              std::abs(lodestar->theta_rad) <= deg_to_rad(dc.max_rotation_deg);
-            if (lodestar->valid) {
-                in.theta_L_rad = lodestar->theta_rad;
-                if (!curr.refreshed.empty() && !curr.bin_times_s.empty() &&
-                    prev.bin_times_s.size() == curr.bin_times_s.size()) {
-                    // Partial image: hand the odometry the rotation over the acquisition span itself.
-                    double from = 0.0, to = 0.0;
-                    std::size_t count = 0;
-                    for (std::size_t t = 0; t < curr.refreshed.size(); ++t) {
-                        if (!curr.refreshed[t] || !std::isfinite(curr.bin_times_s[t] - prev.bin_times_s[t])) continue;
-                        from += prev.bin_times_s[t];
-                        to += curr.bin_times_s[t];
-                        ++count;
-                    }
-                    if (count > 0 && std::isfinite(span) && span > 0.0) {
-                        in.theta_L_rad = yaw_change_over_interval(raw_theta, span, span, period);
-                        in.theta_L_span_s = std::make_pair(from / count, to / count);
-                    }
-                }
-            }
+            const LodestarRotation r = lodestar_rotation(w.kit->correlator, *st.prev_spectrum, curr,
+                                                         w.frame.meta.rotation_period_s, w.kit->config.descriptor);
+            lodestar = r.estimate;
+            in.theta_L_rad = r.theta_L_rad;
+            in.theta_L_span_s = r.span_s;
         }
         if (w.spectrum) st.prev_spectrum = std::move(w.spectrum);
         out = st.odometry->process(in);

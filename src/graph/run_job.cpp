@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "eval/report.hpp"
+#include "eval/run_health.hpp"
 #include "io/atomic_file.hpp"
 #include "io/config_io.hpp"
 #include "io/process_info.hpp"
@@ -234,6 +235,7 @@ RunReport run_job(const RunRequest& request) {
     std::vector<std::string> output_errors;
     std::atomic<bool> output_failed{false};
     std::uint64_t done = 0, skipped = 0;
+    eval::RunHealthInput health_input;
     auto write_line = [&](io::LineFile& file, const std::string& line) {
         if (file.failed()) return;  // the first failure is reported; the file ends with its last complete line
         try {
@@ -252,6 +254,11 @@ RunReport run_job(const RunRequest& request) {
         outputs.add_map_points(o.odometry.map_points_world);
         const OdometryOutput& od = o.odometry;
         ++status_counts[to_string(od.status)];
+        if (od.status == OdometryOutput::Status::Failed) {
+            ++health_input.failed_frames;
+            ++health_input.failure_reasons[eval::failure_reason_key(od.message.empty() ? o.skip_reason : od.message)];
+        }
+        if (od.input_points > 0) ++health_input.frames_with_features;
         std::string message = od.message;
         for (char& ch : message)
             if (ch == ',' || ch == '\n' || ch == '\r') ch = ';';
@@ -307,6 +314,18 @@ RunReport run_job(const RunRequest& request) {
         report.accounting.reconciled = false;
     }
 
+    health_input.frames = report.stats.frames_read;
+    health_input.resolution_m = source->meta().resolution_m_per_px;
+    {
+        const Trajectory& poses = outputs.trajectory();
+        for (std::size_t i = 1; i < poses.size(); ++i) {
+            health_input.path_length_m += (poses[i].pose.translation() - poses[i - 1].pose.translation()).norm();
+            health_input.max_excursion_m = std::max(
+                health_input.max_excursion_m, (poses[i].pose.translation() - poses[0].pose.translation()).norm());
+        }
+    }
+    report.health = eval::assess_run_health(health_input);
+
     const Config& effective = report.stats.config_resolved ? report.stats.effective_config : resolved_for_map;
     if (ground_truth && outputs.trajectory().size() >= 2) {
         try {
@@ -323,6 +342,10 @@ RunReport run_job(const RunRequest& request) {
     s["frames"]["source_events"] = report.source_counters.other;
     s["frames"]["skip_messages"] = skip_messages;
     s["reconciled"] = report.accounting.reconciled;
+    s["preset"] = request.config.preset;
+    s["preset_chosen_by"] = request.preset_reason.empty() ? nlohmann::json() : nlohmann::json(request.preset_reason);
+    s["degraded"] = report.health.degraded;
+    s["health"] = eval::to_json(report.health);
     s["interrupted"] = report.interrupted;
     s["stopped_by_output_error"] = output_failed.load();  // a file could not be written: reading stopped
     const int signo = request.stop_signal ? request.stop_signal->load() : 0;

@@ -22,6 +22,7 @@
 #include <vector>
 
 #include "eval/metrics.hpp"
+#include "eval/run_health.hpp"
 #include "graph/pipeline.hpp"
 #include "io/open_source.hpp"
 
@@ -38,6 +39,8 @@ struct RunRequest {
     std::atomic<bool>* stop_requested = nullptr;
     const std::atomic<int>* stop_signal = nullptr;  ///< the signal that set stop_requested (for summary.json)
     bool progress = true;  ///< progress on standard error
+    /// Why `config.preset` was chosen, for summary.json (e.g. "input kind: oxford"); empty: given by the user.
+    std::string preset_reason;
 };
 
 /// Every frame of a run accounted for (see the top of this file).
@@ -78,6 +81,7 @@ struct RunReport {
     bool interrupted = false;           ///< a stop was requested (signal) before the input ended
     std::string fatal_error;  ///< non-empty when the input failed part way (the outputs hold what came before)
     std::vector<std::string> output_errors;  ///< files that could not be written (e.g. disk full), one line each
+    eval::RunHealth health;  ///< degraded runs (most frames failed, an estimate that never moved): summary "health"
 };
 
 /// Ground truth beside an input: SEQ/groundtruth.tum, or Oxford's radar_odometry.csv (chained).

@@ -33,19 +33,22 @@ std::vector<SourceKind> builtin_source_kinds() {
                      [](const std::string& input) { return is_sequence_dir(input); },
                      [](const std::string& input, const SourceOptions& options) -> std::unique_ptr<FrameSource> {
                          return std::make_unique<SequenceReader>(input, options.meta);
-                     }});
+                     },
+                     ""});
     kinds.push_back({"oxford", "an Oxford Radar RobotCar directory with radar.timestamps and radar/<µs>.png",
                      [](const std::string& input) { return is_oxford_dir(input); },
                      [](const std::string& input, const SourceOptions& options) -> std::unique_ptr<FrameSource> {
                          return std::make_unique<OxfordSource>(input, options.oxford);
-                     }});
+                     },
+                     "oxford"});
     kinds.push_back({"stream", "navico://GROUP:PORT, navico://auto, tcp://HOST:PORT, or a pcap/pcapng capture",
                      [](const std::string& input) { return is_stream_input(input); },
                      [](const std::string& input, const SourceOptions& options) -> std::unique_ptr<FrameSource> {
                          auto source = open_stream_source(input, options.stream);
                          if (!source) throw InputError(fmt::format("{}: not a stream or capture lodestar reads", input));
                          return source;
-                     }});
+                     },
+                     ""});
     return kinds;
 }
 
@@ -97,6 +100,12 @@ void register_source_kind(SourceKind kind) {
 }
 
 bool has_scheme(const std::string& input, const std::string& scheme) { return input.rfind(scheme + "://", 0) == 0; }
+
+std::optional<SourceKind> match_source_kind(const std::string& input) {
+    for (auto& kind : source_kinds())
+        if (kind.matches && kind.matches(input)) return std::move(kind);
+    return std::nullopt;
+}
 
 std::unique_ptr<FrameSource> open_source(const std::string& input, const SourceOptions& options) {
     const std::vector<SourceKind> kinds = source_kinds();

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <functional>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,10 @@ struct SourceKind {
     std::string expects;      ///< e.g. "a directory with radar/timestamp.txt"
     std::function<bool(const std::string& input)> matches;
     std::function<std::unique_ptr<FrameSource>(const std::string& input, const SourceOptions& options)> open;
+    /// The configuration preset that suits this kind of input when the user names none (lodestar::preset_config):
+    /// e.g. "oxford" for Navtech polar scans, whose dense FMCW power needs k-strongest features. Empty: the
+    /// marine default ("simulator").
+    std::string preset;
 };
 
 /// The kinds known to open_source, registered ones first. Thread-safe.
@@ -41,6 +46,9 @@ void register_source_kind(SourceKind kind);
 
 /// True when `input` starts with "<scheme>://".
 bool has_scheme(const std::string& input, const std::string& scheme);
+
+/// The first kind that matches `input` (what open_source would open), if any.
+std::optional<SourceKind> match_source_kind(const std::string& input);
 
 /// Opens the first kind that matches `input`. Throws InputError saying what was found and what was expected
 /// when none does, or the source's own InputError when the input is recognised but bad.

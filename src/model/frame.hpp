@@ -50,6 +50,9 @@ struct RadarMeta {
 /// NaN marks a sector with no acquisition (missing spoke).
 struct AzimuthTimes {
     std::vector<double> time_s;
+    /// True when the times were not measured but derived from the publication time and the rotation period
+    /// (stages/sweep_timing.hpp); overlap elimination then keeps to pixel identity.
+    bool derived = false;
 
     bool empty() const { return time_s.empty(); }
     std::size_t size() const { return time_s.size(); }

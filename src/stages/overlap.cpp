@@ -24,6 +24,7 @@ StaleSectors detect(const cv::Mat& prev, const cv::Mat& curr, const RadarMeta& m
     StaleSectors out;
     out.stale.assign(static_cast<std::size_t>(config.sectors), 0);
     if (!config.enabled) return out;
+    out.changed.assign(static_cast<std::size_t>(config.sectors), 0);
     check_radar_image(prev, meta, "detect_stale_sectors (previous image)");
     check_radar_image(curr, meta, "detect_stale_sectors (current image)");
     const int n = meta.image_size_px;
@@ -56,6 +57,7 @@ StaleSectors detect(const cv::Mat& prev, const cv::Mat& curr, const RadarMeta& m
         // Identical sectors have the same returns in both images, so counting the current image suffices.
         const auto i = static_cast<std::size_t>(s);
         out.stale[i] = (!changed[i] && returns[i] >= config.min_returns && returns[i] > 0) ? 1 : 0;
+        out.changed[i] = changed[i];
     }
     return out;
 }

@@ -34,6 +34,10 @@ namespace lodestar {
 struct StaleSectors {
     /// Sector i covers azimuths [2*pi*i/n, 2*pi*(i+1)/n), counter-clockwise from the bow.
     std::vector<std::uint8_t> stale;
+    /// Sector i: 1 when its pixels differ from the previous image (evidence that it was swept since); filled by
+    /// detect_stale_sectors (empty from stale_from_times). A sector neither stale nor changed had too few returns
+    /// to judge.
+    std::vector<std::uint8_t> changed;
 
     int sectors() const { return static_cast<int>(stale.size()); }
     /// Number of stale sectors.
