@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <string>
 
 #include "test_support.hpp"
@@ -84,4 +85,40 @@ TEST_CASE("simulate, run and eval end to end on a short voyage") {
     CHECK(k.status == 0);
     const auto ape_line = [](const std::string& text) { return text.substr(text.find("APE")); };
     CHECK(ape_line(k.output).substr(0, 60) == ape_line(e.output).substr(0, 60));
+}
+
+TEST_CASE("an Oxford input chooses the Oxford preset; a run whose frames mostly fail is never silent") {
+    const fs::path sample = lodestar::test::data_dir() / "oxford-radar-sample";
+    if (!fs::exists(sample / "radar.timestamps")) {
+        MESSAGE("skipped: Oxford Radar RobotCar sample not found at " << sample.string() << " (set LODESTAR_DATA_DIR)");
+        return;
+    }
+    lodestar::test::ScratchDir dir("cli-preset");
+    const std::string out_auto = (dir.path / "auto").string(), out_named = (dir.path / "named").string();
+    const Result automatic = run(fmt::format("run {} --output {} --quiet --threads 1", sample.string(), out_auto));
+    CHECK(automatic.status == 0);
+    CHECK(automatic.output.find("preset 'oxford'") != std::string::npos);
+    const Result named =
+        run(fmt::format("run {} --output {} --quiet --threads 1 --preset oxford", sample.string(), out_named));
+    CHECK(named.status == 0);
+    CHECK(named.output.find("preset '") == std::string::npos);  // nothing to announce
+    // The same configuration, so the same trajectory, byte for byte.
+    auto slurp = [](const fs::path& p) {
+        std::ifstream in(p);
+        return std::string(std::istreambuf_iterator<char>(in), {});
+    };
+    CHECK(slurp(fs::path(out_auto) / "trajectory.tum") == slurp(fs::path(out_named) / "trajectory.tum"));
+    CHECK(slurp(fs::path(out_auto) / "summary.json").find("\"preset_chosen_by\": \"input kind 'oxford'\"") !=
+          std::string::npos);
+
+    // The marine preset on Navtech power images finds no surface points: every frame fails. That must say so,
+    // mark the run degraded and exit with 5.
+    const std::string out_wrong = (dir.path / "wrong").string();
+    const Result wrong =
+        run(fmt::format("run {} --output {} --quiet --threads 1 --preset simulator", sample.string(), out_wrong));
+    CHECK(wrong.status == 5);
+    CHECK(wrong.output.find("warning: 10 of 11 frames") != std::string::npos);
+    CHECK(wrong.output.find("surface points") != std::string::npos);
+    const std::string summary = slurp(fs::path(out_wrong) / "summary.json");
+    CHECK(summary.find("\"degraded\": true") != std::string::npos);
 }
