@@ -41,6 +41,16 @@ std::vector<SourceKind> builtin_source_kinds() {
                          return std::make_unique<OxfordSource>(input, options.oxford);
                      },
                      "oxford"});
+    kinds.push_back({"navtech-polar",
+                     "a Boreas radar/<µs>.png or MulRan polar_oxford_form <ns>.png directory of Navtech polar scans",
+                     [](const std::string& input) {
+                         const auto layout = polar_layout_of(input);
+                         return layout && *layout != PolarLayout::Oxford;
+                     },
+                     [](const std::string& input, const SourceOptions& options) -> std::unique_ptr<FrameSource> {
+                         return std::make_unique<OxfordSource>(input, options.oxford);
+                     },
+                     "oxford"});
     kinds.push_back({"stream", "navico://GROUP:PORT, navico://auto, tcp://HOST:PORT, or a pcap/pcapng capture",
                      [](const std::string& input) { return is_stream_input(input); },
                      [](const std::string& input, const SourceOptions& options) -> std::unique_ptr<FrameSource> {

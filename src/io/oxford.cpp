@@ -125,22 +125,106 @@ bool is_oxford_dir(const fs::path& dir) {
     return fs::is_regular_file(dir / "radar.timestamps", ec) && fs::is_directory(dir / "radar", ec);
 }
 
+const char* to_string(PolarLayout layout) {
+    switch (layout) {
+        case PolarLayout::Oxford: return "Oxford Radar RobotCar";
+        case PolarLayout::Boreas: return "Boreas";
+        case PolarLayout::MulRan: return "MulRan (polar_oxford_form)";
+    }
+    return "?";
+}
+
+double layout_range_resolution_m(PolarLayout layout, double first_stamp_s, double oxford_default) {
+    switch (layout) {
+        case PolarLayout::Oxford: return oxford_default;
+        case PolarLayout::Boreas: return first_stamp_s < 1632182400.0 ? 0.0596 : 0.04381;
+        case PolarLayout::MulRan: return 0.05952;
+    }
+    return oxford_default;
+}
+
+namespace {
+
+/// The stem of a scan PNG named by a stamp: digits only, 16 (µs) or 19 (ns) of them; empty otherwise.
+std::string stamp_stem(const fs::path& file) {
+    if (file.extension() != ".png") return {};
+    const std::string stem = file.stem().string();
+    if (stem.size() != 16 && stem.size() != 19) return {};
+    for (char c : stem)
+        if (c < '0' || c > '9') return {};
+    return stem;
+}
+
+/// The folder of scan PNGs of a Boreas or MulRan directory and the length of their stems; empty when none.
+std::optional<std::pair<fs::path, std::size_t>> listed_scans_dir(const fs::path& dir) {
+    std::error_code ec;
+    if (fs::is_regular_file(dir / "radar" / "timestamp.txt", ec)) return std::nullopt;  // a sequence
+    for (const fs::path& candidate : {dir / "radar", dir}) {
+        if (!fs::is_directory(candidate, ec)) continue;
+        for (const auto& entry : fs::directory_iterator(candidate, ec)) {
+            const std::string stem = stamp_stem(entry.path());
+            if (!stem.empty() && entry.is_regular_file(ec)) return std::make_pair(candidate, stem.size());
+        }
+    }
+    return std::nullopt;
+}
+
+}  // namespace
+
+std::optional<PolarLayout> polar_layout_of(const fs::path& dir) {
+    if (is_oxford_dir(dir)) return PolarLayout::Oxford;
+    const auto listed = listed_scans_dir(dir);
+    if (!listed) return std::nullopt;
+    return listed->second == 19 ? PolarLayout::MulRan : PolarLayout::Boreas;
+}
+
 OxfordSource::OxfordSource(fs::path dir, const OxfordSourceOptions& options)
     : dir_(std::move(dir)), options_(options) {
     if (options.cartesian_size_px <= 0 || options.cartesian_resolution_m_per_px < 0)
         throw std::invalid_argument("OxfordSource: Cartesian size must be positive and resolution not negative");
-    const fs::path timestamps = dir_ / "radar.timestamps";
-    timestamps_.open(timestamps, std::ios::binary);
-    if (!timestamps_) throw InputError(fmt::format("{}: cannot open file", timestamps.string()));
-    std::string line;
-    while (std::getline(timestamps_, line))
-        if (!trim(line).empty()) ++frame_count_;
-    timestamps_.clear();
-    timestamps_.seekg(0);
+    const std::optional<PolarLayout> layout = polar_layout_of(dir_);
+    if (!layout)
+        throw InputError(fmt::format("{}: neither radar.timestamps with radar/ nor PNG scans named by their stamps",
+                                     dir_.string()));
+    layout_ = *layout;
+    if (layout_ == PolarLayout::Oxford) {
+        scans_dir_ = dir_ / "radar";
+        const fs::path timestamps = dir_ / "radar.timestamps";
+        timestamps_.open(timestamps, std::ios::binary);
+        if (!timestamps_) throw InputError(fmt::format("{}: cannot open file", timestamps.string()));
+        std::string line;
+        while (std::getline(timestamps_, line))
+            if (!trim(line).empty()) ++frame_count_;
+        timestamps_.clear();
+        timestamps_.seekg(0);
+    } else {
+        const auto [scans, digits] = *listed_scans_dir(dir_);
+        scans_dir_ = scans;
+        ticks_per_second_ = digits == 19 ? 1e9 : 1e6;
+        std::error_code ec;
+        for (const auto& file : fs::directory_iterator(scans_dir_, ec)) {
+            const std::string stem = stamp_stem(file.path());
+            if (stem.size() != digits) continue;
+            Entry e;
+            e.name = stem;
+            std::from_chars(stem.data(), stem.data() + stem.size(), e.stamp);
+            listed_.push_back(std::move(e));
+        }
+        if (ec) throw InputError(fmt::format("{}: cannot list: {}", scans_dir_.string(), ec.message()));
+        std::sort(listed_.begin(), listed_.end(), [](const Entry& a, const Entry& b) { return a.stamp < b.stamp; });
+        frame_count_ = listed_.size();
+    }
 
     first_entry_ = read_entry();
-    if (!first_entry_) throw InputError(fmt::format("{}: no scans listed", timestamps.string()));
-    const fs::path first_png = dir_ / "radar" / fmt::format("{}.png", first_entry_->stamp_us);
+    if (!first_entry_) throw InputError(fmt::format("{}: no scans listed", dir_.string()));
+    options_.polar.range_resolution_m =
+        options_.range_resolution_m
+            ? *options_.range_resolution_m
+            : layout_range_resolution_m(layout_, static_cast<double>(first_entry_->stamp) / ticks_per_second_,
+                                        options_.polar.range_resolution_m);
+    if (!(options_.polar.range_resolution_m > 0.0))
+        throw std::invalid_argument("OxfordSource: range resolution must be positive");
+    const fs::path first_png = scans_dir_ / (first_entry_->name + ".png");
     first_scan_ = read_oxford_polar(first_png, options_.polar);
     const OxfordPolarScan& scan = *first_scan_;
     bins_ = scan.power.cols;
@@ -174,6 +258,10 @@ OxfordSource::OxfordSource(fs::path dir, const OxfordSourceOptions& options)
 OxfordSource::~OxfordSource() = default;
 
 std::optional<OxfordSource::Entry> OxfordSource::read_entry() {
+    if (layout_ != PolarLayout::Oxford) {
+        if (next_listed_ >= listed_.size()) return std::nullopt;
+        return listed_[next_listed_++];  // distinct names, sorted: the stamps increase
+    }
     std::string line;
     std::string_view text;
     while (true) {
@@ -186,20 +274,21 @@ std::optional<OxfordSource::Entry> OxfordSource::read_entry() {
     const auto sep = text.find_first_of(" \t");
     const std::string_view stamp_text = text.substr(0, sep);
     Entry entry;
-    const auto [ptr, ec] = std::from_chars(stamp_text.data(), stamp_text.data() + stamp_text.size(), entry.stamp_us);
-    if (ec != std::errc() || ptr != stamp_text.data() + stamp_text.size() || entry.stamp_us <= 0)
+    const auto [ptr, ec] = std::from_chars(stamp_text.data(), stamp_text.data() + stamp_text.size(), entry.stamp);
+    if (ec != std::errc() || ptr != stamp_text.data() + stamp_text.size() || entry.stamp <= 0)
         throw InputError(fmt::format("{}: time stamp '{}' is not a positive integer (microseconds)", where,
                                      stamp_text));
+    entry.name = std::to_string(entry.stamp);
     if (sep != std::string_view::npos) {
         const std::string_view flag = trim(text.substr(sep + 1));
         if (flag != "0" && flag != "1")
             throw InputError(fmt::format("{}: valid flag '{}' is not 0 or 1", where, flag));
         entry.valid = flag == "1";
     }
-    if (last_stamp_us_ && entry.stamp_us <= *last_stamp_us_)
-        throw InputError(fmt::format("{}: time stamp {} does not increase (previous {})", where, entry.stamp_us,
-                                     *last_stamp_us_));
-    last_stamp_us_ = entry.stamp_us;
+    if (last_stamp_ && entry.stamp <= *last_stamp_)
+        throw InputError(fmt::format("{}: time stamp {} does not increase (previous {})", where, entry.stamp,
+                                     *last_stamp_));
+    last_stamp_ = entry.stamp;
     return entry;
 }
 
@@ -243,9 +332,12 @@ std::optional<SourceFrame> OxfordSource::next() {
     }
     SourceFrame frame;
     frame.seq = next_seq_++;
-    frame.source_index = frame.seq;  // position of the scan in radar.timestamps
-    frame.stamp_s = static_cast<double>(entry->stamp_us) / 1e6;
-    const fs::path png = dir_ / "radar" / fmt::format("{}.png", entry->stamp_us);
+    frame.source_index = frame.seq;  // position of the scan in radar.timestamps (or in name order)
+    // Whole seconds plus the fraction: the same double for a stamp in µs and in ns.
+    const auto ticks = static_cast<std::int64_t>(ticks_per_second_);
+    frame.stamp_s = static_cast<double>(entry->stamp / ticks) +
+                    static_cast<double>(entry->stamp % ticks) / ticks_per_second_;
+    const fs::path png = scans_dir_ / (entry->name + ".png");
     frame.origin = png.string();
     frame.meta = meta_;
     auto skip = [&](const std::string& reason, const std::string& detail) {
@@ -278,8 +370,8 @@ SourceCounters OxfordSource::counters() const {
 
 std::string OxfordSource::describe() const {
     const PolarGeometry& p = converter_->polar();
-    return fmt::format("Oxford polar scans {} ({} scans, {} spokes x {} bins at {} m/bin -> {}x{} px at {:.4f} m/px)",
-                       dir_.string(), frame_count_, p.spokes, p.samples, p.range_step_m, meta_.image_size_px,
+    return fmt::format("{} polar scans {} ({} scans, {} spokes x {} bins at {} m/bin -> {}x{} px at {:.4f} m/px)",
+                       to_string(layout_), dir_.string(), frame_count_, p.spokes, p.samples, p.range_step_m, meta_.image_size_px,
                        meta_.image_size_px, meta_.resolution_m_per_px);
 }
 

@@ -1,5 +1,5 @@
 #pragma once
-// Polar radar scans in the Oxford Radar RobotCar layout (also Boreas, MulRan "polar_oxford_form"):
+// Polar radar scans in the Oxford Radar RobotCar row layout (also Boreas, MulRan "polar_oxford_form"):
 // one 8-bit PNG per revolution, one row per spoke; row bytes 0-7 int64 LE time stamp, 8-9 uint16 LE encoder
 // count, 10 valid flag (255 = measured), then the range bins. Oxford azimuth counts clockwise from forward.
 #include <atomic>
@@ -48,9 +48,23 @@ OxfordPolarScan decode_oxford_polar_png(const std::uint8_t* data, std::size_t si
 OxfordPolarScan decode_oxford_polar(const cv::Mat& raw, const std::string& origin,
                                     const OxfordPolarOptions& options = {});
 
+/// The directory layouts of Navtech polar scans OxfordSource reads (docs/inputs: ../shared/notes/dataset-formats.md):
+///  - Oxford Radar RobotCar: `radar.timestamps` ("<µs> <valid>" lines) and `radar/<µs>.png`;
+///  - Boreas: `radar/<µs>.png` without radar.timestamps (the scans are the PNGs, in name order);
+///  - MulRan "polar_oxford_form": PNGs named by nanosecond stamps, in `radar/` or in the directory itself.
+enum class PolarLayout { Oxford, Boreas, MulRan };
+const char* to_string(PolarLayout layout);
+
+/// Metres per range bin of a layout's radar: Oxford `oxford_default` (the dev-kit and CFEAR disagree: 0.0432 /
+/// 0.0438), Boreas 0.0596 before 2021-09-21 (1632182400 s) and 0.04381 from then on (its dev-kit), MulRan 0.05952.
+double layout_range_resolution_m(PolarLayout layout, double first_stamp_s, double oxford_default);
+
 /// Parameters of OxfordSource.
 struct OxfordSourceOptions {
+    /// `polar.range_resolution_m` is used for the Oxford layout; Boreas and MulRan take their own
+    /// (layout_range_resolution_m) unless `range_resolution_m` is set, which overrides every layout.
     OxfordPolarOptions polar;
+    std::optional<double> range_resolution_m;
     int cartesian_size_px = 1024;               ///< N of the N x N head-up image
     double cartesian_resolution_m_per_px = 0.0;  ///< 0 = auto: the full polar range fits the inscribed circle
     ContourRcs contour_rcs = ContourRcs::High;
@@ -58,6 +72,10 @@ struct OxfordSourceOptions {
 
 /// True when `dir` holds radar.timestamps and a radar/ folder.
 bool is_oxford_dir(const std::filesystem::path& dir);
+/// The layout of a directory of Navtech polar scans, if it is one: Oxford (is_oxford_dir), else a radar/ folder
+/// or the directory itself holding at least one PNG named by a 16-digit (µs: Boreas) or 19-digit (ns: MulRan)
+/// stamp and nothing that says it is a sequence (radar/timestamp.txt).
+std::optional<PolarLayout> polar_layout_of(const std::filesystem::path& dir);
 
 /// Frames from an Oxford-style directory (`radar.timestamps` with "<µs> <valid>" lines, `radar/<µs>.png`).
 /// Each scan is decoded in next(), placed on a uniform azimuth grid by its real encoder angles (the grid is
@@ -84,7 +102,8 @@ public:
 
 private:
     struct Entry {
-        std::int64_t stamp_us = 0;
+        std::int64_t stamp = 0;  ///< ticks of ticks_per_second_
+        std::string name;        ///< file name stem of the scan
         bool valid = true;
     };
     std::optional<Entry> read_entry();
@@ -95,11 +114,16 @@ private:
     RadarMeta meta_;
     std::unique_ptr<ScanConverter> converter_;
     int bins_ = 0;
-    std::ifstream timestamps_;
+    PolarLayout layout_ = PolarLayout::Oxford;
+    std::filesystem::path scans_dir_;   ///< where the PNGs are
+    double ticks_per_second_ = 1e6;     ///< of the stamps in names and radar.timestamps
+    std::ifstream timestamps_;          ///< Oxford: radar.timestamps
+    std::vector<Entry> listed_;         ///< Boreas, MulRan: the scans in name order
+    std::size_t next_listed_ = 0;
     std::uint64_t line_number_ = 0;
     std::uint64_t frame_count_ = 0;
     std::uint64_t next_seq_ = 0;
-    std::optional<std::int64_t> last_stamp_us_;
+    std::optional<std::int64_t> last_stamp_;
     std::optional<Entry> first_entry_;
     std::optional<OxfordPolarScan> first_scan_;
     mutable std::mutex counters_mutex_;
