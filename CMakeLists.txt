@@ -129,7 +129,10 @@ if(LODESTAR_BUILD_TESTS)
     target_compile_definitions(${test_name} PRIVATE
       LODESTAR_DEFAULT_DATA_DIR="${LODESTAR_DATA_DIR}"
       LODESTAR_BINARY_DIR="${CMAKE_BINARY_DIR}"
-      LODESTAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+      LODESTAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+      # Sanitizer builds run 3-15x slower: the heaviest end-to-end tests run a reduced set there
+      # (test::sanitized_build()), every property still checked on it.
+      LODESTAR_SANITIZED_BUILD=$<IF:$<BOOL:${LODESTAR_SANITIZE}>,1,0>)
     add_test(NAME ${test_name} COMMAND ${test_name})
     set_tests_properties(${test_name} PROPERTIES TIMEOUT 900)
   endforeach()

@@ -20,6 +20,10 @@ inline std::filesystem::path data_dir() {
     return LODESTAR_DEFAULT_DATA_DIR;
 }
 
+/// True in the sanitizer builds (scripts/sanitize.sh): they run several times slower, so the heaviest end-to-end
+/// tests check their properties on a reduced set of cases there.
+inline constexpr bool sanitized_build() { return LODESTAR_SANITIZED_BUILD != 0; }
+
 /// The message of the exception `fn` throws, or "" when it throws none.
 inline std::string error_of(const std::function<void()>& fn) {
     try {
