@@ -57,6 +57,15 @@ bool parse_on_off(const std::string& flag, const std::string& value) {
     throw UsageError(fmt::format("{} takes on or off, not '{}'", flag, value));
 }
 
+/// "FRAME:METRES" of simulate --range-step.
+sim::ScenarioOptions::RangeStep parse_range_step(const std::string& text) {
+    sim::ScenarioOptions::RangeStep step;
+    char tail = 0;
+    if (std::sscanf(text.c_str(), "%d:%lf%c", &step.first_frame, &step.resolution_m, &tail) != 2)
+        throw UsageError(fmt::format("--range-step takes FRAME:METRES (e.g. 40:5.42), not '{}'", text));
+    return step;
+}
+
 /// Options that override the configuration, as given on the command line.
 struct ConfigFlags {
     std::string preset = "simulator";
@@ -194,9 +203,8 @@ int cmd_run(const std::string& input, const fs::path& output, const ConfigFlags&
     return status;
 }
 
-int cmd_simulate(const sim::ScenarioOptions& options, const fs::path& output, int threads, bool overwrite,
-                 bool quiet) {
-    const graph::SimulateReport r = graph::simulate_to_sequence(options, output, threads, overwrite, !quiet);
+int cmd_simulate(const sim::ScenarioOptions& options, const fs::path& output, const graph::SimulateOutputOptions& how) {
+    const graph::SimulateReport r = graph::simulate_to_sequence(options, output, how);
     std::printf("simulated '%s': %d frames, %.0f m of path, in %.1f s -> %s\n", options.scenario.c_str(), r.frames,
                 r.path_length_m, r.wall_time_s, output.string().c_str());
     return 0;
@@ -212,7 +220,10 @@ int cmd_demo(const fs::path& output, const std::string& scenario, int frames, in
     sim_options.scenario = scenario;
     sim_options.frames = frames;
     const fs::path sequence = output / "sequence";
-    cmd_simulate(sim_options, sequence, threads, true, false);
+    graph::SimulateOutputOptions how;
+    how.threads = threads;
+    how.overwrite = true;
+    cmd_simulate(sim_options, sequence, how);
     ConfigFlags flags;
     flags.threads = threads;
     graph::RunRequest request;
@@ -316,17 +327,28 @@ int main(int argc, char** argv) {
     // simulate
     auto* simulate = app.add_subcommand("simulate", "write a simulated voyage in the sequence format");
     sim::ScenarioOptions sim_options;
-    std::string sim_output;
-    int sim_threads = 0;
-    bool sim_overwrite = false, sim_list = false, sim_quiet = false;
+    std::string sim_output, sim_spoke_times = "on";
+    std::vector<int> sim_center;
+    std::vector<std::string> sim_range_steps;
+    graph::SimulateOutputOptions sim_how;
+    bool sim_list = false, sim_quiet = false, sim_no_image_size = false;
     simulate->add_option("--scenario", sim_options.scenario, "scenario name (see --list)")->capture_default_str();
     simulate->add_option("--output", sim_output, "sequence directory to write");
     simulate->add_option("--frames", sim_options.frames, "frames (0 = the scenario's default)");
     simulate->add_option("--seed", sim_options.seed, "random seed")->capture_default_str();
     simulate->add_option("--size", sim_options.size_px, "image size in pixels")->capture_default_str();
     simulate->add_option("--resolution", sim_options.resolution_m, "metres per pixel")->capture_default_str();
-    simulate->add_option("--threads", sim_threads, "worker threads (0 = all cores)");
-    simulate->add_flag("--overwrite", sim_overwrite, "replace an existing sequence");
+    simulate->add_option("--publication-period", sim_options.publication_period_s,
+                         "seconds between images (0 = the scenario's; below the 2.5 s revolution images overlap)");
+    simulate->add_option("--center", sim_center, "radar pixel X Y (column row, integers; default the image centre)")
+        ->expected(2);
+    simulate->add_option("--spoke-times", sim_spoke_times, "on|off: write radar/azimuth_times.bin")
+        ->capture_default_str();
+    simulate->add_flag("--no-image-size", sim_no_image_size, "leave image_size out of meta.yaml");
+    simulate->add_option("--range-step", sim_range_steps,
+                         "FRAME:METRES: from frame FRAME on, METRES per pixel (repeatable; spoke stream outputs only)");
+    simulate->add_option("--threads", sim_how.threads, "worker threads (0 = all cores)");
+    simulate->add_flag("--overwrite", sim_how.overwrite, "replace an existing sequence");
     simulate->add_flag("--list", sim_list, "list the scenarios");
     simulate->add_flag("--quiet", sim_quiet, "no progress display");
 
@@ -385,7 +407,12 @@ int main(int argc, char** argv) {
                 return 0;
             }
             if (sim_output.empty()) throw UsageError("simulate needs --output DIR (or --list)");
-            return cmd_simulate(sim_options, sim_output, sim_threads, sim_overwrite, sim_quiet);
+            sim_how.spoke_times = parse_on_off("--spoke-times", sim_spoke_times);
+            sim_how.image_size = !sim_no_image_size;
+            sim_how.progress = !sim_quiet;
+            if (sim_center.size() == 2) sim_options.center_px = Eigen::Vector2i(sim_center[0], sim_center[1]);
+            for (const auto& text : sim_range_steps) sim_options.range_steps.push_back(parse_range_step(text));
+            return cmd_simulate(sim_options, sim_output, sim_how);
         }
         if (*replay) {
             graph::ReplayRequest request;

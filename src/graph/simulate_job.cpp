@@ -6,7 +6,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <stdexcept>
 
+#include "io/atomic_file.hpp"
 #include "io/process_info.hpp"
 #include "io/progress.hpp"
 #include "io/sequence.hpp"
@@ -15,10 +17,25 @@ namespace lodestar::graph {
 
 SimulateReport simulate_to_sequence(const sim::ScenarioOptions& options, const std::filesystem::path& sequence_dir,
                                     int threads, bool overwrite, bool progress) {
+    SimulateOutputOptions output;
+    output.threads = threads;
+    output.overwrite = overwrite;
+    output.progress = progress;
+    return simulate_to_sequence(options, sequence_dir, output);
+}
+
+SimulateReport simulate_to_sequence(const sim::ScenarioOptions& options, const std::filesystem::path& sequence_dir,
+                                    const SimulateOutputOptions& output) {
+    if (!options.range_steps.empty())
+        throw std::invalid_argument(
+            "simulate: range steps need a spoke stream output; a sequence directory holds one geometry (meta.yaml)");
     const auto t0 = std::chrono::steady_clock::now();
     const sim::Simulator simulator(options);
+    const int threads = output.threads;
+    const bool progress = output.progress;
+    const bool spoke_times = output.spoke_times;
     io::SequenceWriterOptions writer_options;
-    writer_options.overwrite = overwrite;
+    writer_options.overwrite = output.overwrite;
     io::SequenceWriter writer(sequence_dir, simulator.meta(), writer_options);
     const int n = simulator.frame_count();
     const int workers = threads > 0 ? threads : oneapi::tbb::info::default_concurrency();
@@ -47,7 +64,8 @@ SimulateReport simulate_to_sequence(const sim::ScenarioOptions& options, const s
                                                               frame.stamp_s = f.stamp_s;
                                                               frame.image = std::move(f.image);
                                                               frame.meta = simulator.meta();
-                                                              frame.azimuth_times = std::move(f.azimuth_times);
+                                                              if (spoke_times)
+                                                                  frame.azimuth_times = std::move(f.azimuth_times);
                                                               return frame;
                                                           }) &
                 oneapi::tbb::make_filter<RadarFrame, void>(oneapi::tbb::filter_mode::serial_in_order,
@@ -60,6 +78,12 @@ SimulateReport simulate_to_sequence(const sim::ScenarioOptions& options, const s
     const Trajectory truth = simulator.ground_truth();
     writer.write_ground_truth(truth);
     writer.finish();
+    if (!output.image_size) {
+        // The writer always records the size; rewrite meta.yaml without it (atomically, as the writer does).
+        RadarMeta meta = simulator.meta();
+        meta.image_size_px = 0;
+        io::write_file_atomic(writer.paths().meta(), io::sequence_meta_to_yaml(meta));
+    }
     if (progress) bar.finish(written, 0);
 
     SimulateReport report;

@@ -50,31 +50,76 @@ struct SimulatorImpl {
     double spoke_period_s;
     std::int64_t publication_spokes;
     double epoch_s;  // UNIX time of acquisition 0
-    PolarGeometry geometry;
-    ScanConverter converter;
+    PolarGeometry base_geometry;  // at options.resolution_m (frame 0 unless a range step starts there)
+    int center_x, center_y;  // radar pixel when options.center_px is set
+    int converter_size;      // side of the scan converter's image: the output image, or larger and cropped
+    std::vector<double> resolutions;        // distinct ranges of the voyage (metres per sample)
+    std::vector<ScanConverter> converters;  // one per entry of `resolutions`
     Motion motion;
     World world;
     RadarMeta radar_meta;
     std::vector<float> beam_penalty;  // per narrow-ray offset 0..kBeamHalfWindow
     double wind_direction;
 
+    static bool valid_resolution(double r) { return std::isfinite(r) && r > 0.0 && r <= 100.0; }
+
     static const ScenarioSpec& checked_spec(const ScenarioOptions& o) {
         if (o.frames < 0) throw std::invalid_argument("simulator: frames must be >= 0 (0 = scenario default)");
         if (o.size_px < 32 || o.size_px > 8192)
             throw std::invalid_argument("simulator: size_px must be in [32, 8192], got " + std::to_string(o.size_px));
-        if (!std::isfinite(o.resolution_m) || o.resolution_m <= 0.0 || o.resolution_m > 100.0)
+        if (!valid_resolution(o.resolution_m))
             throw std::invalid_argument("simulator: resolution_m must be in (0, 100] metres per pixel");
-        return scenario_spec(o.scenario);
+        const ScenarioSpec& spec = scenario_spec(o.scenario);
+        if (!std::isfinite(o.publication_period_s) || o.publication_period_s < 0.0 ||
+            (o.publication_period_s > 0.0 &&
+             (o.publication_period_s < 8 * spec.rotation_period_s / kSpokes ||
+              o.publication_period_s > spec.rotation_period_s + 1e-9)))
+            throw std::invalid_argument("simulator: publication period must be 0 (the scenario's) or in [" +
+                                        std::to_string(8 * spec.rotation_period_s / kSpokes) + ", " +
+                                        std::to_string(spec.rotation_period_s) + "] s (at most one revolution)");
+        if (o.center_px) {
+            const auto& c = *o.center_px;
+            if (c.x() < 0 || c.y() < 0 || c.x() >= o.size_px || c.y() >= o.size_px)
+                throw std::invalid_argument("simulator: centre [" + std::to_string(c.x()) + ", " +
+                                            std::to_string(c.y()) + "] lies outside the " +
+                                            std::to_string(o.size_px) + " px image");
+        }
+        int previous = -1;
+        for (const auto& step : o.range_steps) {
+            if (step.first_frame <= previous || step.first_frame < 0)
+                throw std::invalid_argument("simulator: range steps must have increasing first frames >= 0");
+            if (!valid_resolution(step.resolution_m))
+                throw std::invalid_argument("simulator: range step resolution must be in (0, 100] metres per sample");
+            previous = step.first_frame;
+        }
+        return spec;
     }
-    static PolarGeometry make_geometry(const ScenarioOptions& o) {
+    static PolarGeometry make_geometry(const ScenarioOptions& o, double range_step_m) {
         PolarGeometry g;
         g.spokes = kSpokes;
-        g.samples = (o.size_px - 1) / 2 + 2;  // reaches the inscribed circle of the image
-        g.range_step_m = o.resolution_m;
+        g.samples = (o.size_px - 1) / 2 + 2;  // reaches the inscribed circle of a centred image
+        g.range_step_m = range_step_m;
         g.first_sample_range_m = 0.0;
         g.azimuth_offset_rad = kPi / kSpokes;  // spoke centres at the centres of the AzimuthTimes bins
         g.direction = -1;                      // clockwise seen from above
         return g;
+    }
+    static std::vector<double> distinct_resolutions(const ScenarioOptions& o) {
+        std::vector<double> r{o.resolution_m};
+        for (const auto& step : o.range_steps)
+            if (std::find(r.begin(), r.end(), step.resolution_m) == r.end()) r.push_back(step.resolution_m);
+        return r;
+    }
+    /// An integer radar pixel needs a converter image of odd side whose centre pixel is the radar, cropped.
+    static int converter_size_of(const ScenarioOptions& o) {
+        if (!o.center_px) return o.size_px;
+        const int n = o.size_px, cx = o.center_px->x(), cy = o.center_px->y();
+        return 2 * std::max({cx, n - 1 - cx, cy, n - 1 - cy}) + 1;
+    }
+    double max_range_m() const {
+        double r = 0.0;
+        for (double res : resolutions) r = std::max(r, make_geometry(options, res).max_range_m());
+        return r;
     }
 
     explicit SimulatorImpl(const ScenarioOptions& o)
@@ -82,22 +127,56 @@ struct SimulatorImpl {
           spec(checked_spec(o)),
           frames(o.frames > 0 ? o.frames : spec.default_frames),
           spoke_period_s(spec.rotation_period_s / kSpokes),
-          publication_spokes(std::llround(spec.publication_period_s / spoke_period_s)),
+          publication_spokes(std::llround(
+              (o.publication_period_s > 0.0 ? o.publication_period_s : spec.publication_period_s) / spoke_period_s)),
           epoch_s(1.7e9 + std::floor(unit_of(hash_of(o.seed, kEpoch, 0)) * 3.0e7) +
                   std::floor(unit_of(hash_of(o.seed, kEpoch, 1)) * 1e6) * 1e-6),
-          geometry(make_geometry(o)),
-          converter(geometry, o.size_px, o.resolution_m),
+          base_geometry(make_geometry(o, o.resolution_m)),
+          center_x(o.center_px ? o.center_px->x() : 0),
+          center_y(o.center_px ? o.center_px->y() : 0),
+          converter_size(converter_size_of(o)),
+          resolutions(distinct_resolutions(o)),
           motion(spec, o.seed, (newest_acquisition(frames - 1) + kBeamHalfWindow + 2) * spoke_period_s + 5.0),
-          world(build_world(spec, o.seed, motion, geometry.max_range_m(), 0.5 * o.resolution_m, kMaxWorldCells)) {
-        radar_meta = converter.meta();
-        radar_meta.contour_rcs = spec.contour_rcs;
-        radar_meta.rotation_period_s = spec.rotation_period_s;
+          world(build_world(spec, o.seed, motion, max_range_m(),
+                            0.5 * *std::min_element(resolutions.begin(), resolutions.end()), kMaxWorldCells)) {
+        for (double res : resolutions) converters.emplace_back(make_geometry(o, res), converter_size, res);
+        radar_meta = meta_at(o.resolution_m);
         const double spoke_width_deg = 360.0 / kSpokes;
         for (int j = 0; j <= kBeamHalfWindow; ++j) {
             const double off = j * spoke_width_deg / kBeamWidthDeg;
             beam_penalty.push_back(static_cast<float>(kBeamPenalty * off * off));
         }
         wind_direction = 2 * kPi * unit_of(hash_of(o.seed, kWind, 0));
+    }
+
+    const ScanConverter& converter_at(double range_step_m) const {
+        for (std::size_t i = 0; i < resolutions.size(); ++i)
+            if (resolutions[i] == range_step_m) return converters[i];
+        throw std::invalid_argument("simulator: no converter for range step " + std::to_string(range_step_m));
+    }
+    RadarMeta meta_at(double range_step_m) const {
+        RadarMeta m = converter_at(range_step_m).meta();
+        if (options.center_px) {
+            m.center_x_px = center_x;
+            m.center_y_px = center_y;
+            m.image_size_px = options.size_px;
+        }
+        m.contour_rcs = spec.contour_rcs;
+        m.rotation_period_s = spec.rotation_period_s;
+        return m;
+    }
+    double range_step_of(int index) const {
+        double r = options.resolution_m;
+        for (const auto& step : options.range_steps)
+            if (index >= step.first_frame) r = step.resolution_m;
+        return r;
+    }
+    /// Head-up image of a polar frame at a range of the voyage: converted, cropped around an off-centre radar.
+    cv::Mat to_cartesian(const cv::Mat& polar, double range_step_m) const {
+        cv::Mat full = converter_at(range_step_m).convert(polar);
+        if (!options.center_px) return full;
+        const int half = (converter_size - 1) / 2;
+        return full(cv::Rect(half - center_x, half - center_y, options.size_px, options.size_px)).clone();
     }
 
     std::int64_t newest_acquisition(int index) const {
@@ -131,7 +210,7 @@ struct SimulatorImpl {
 
     /// One narrow ray (the beam axis) of acquisition `a`: log-amplitude per range bin and whether the sea
     /// surface is visible (not in radar shadow) in that bin.
-    void trace(std::int64_t a, float* amp, std::uint8_t* sea_visible) const {
+    void trace(std::int64_t a, const PolarGeometry& geometry, float* amp, std::uint8_t* sea_visible) const {
         const int samples = geometry.samples;
         const double rs = geometry.range_step_m;
         const double step = 0.5 * rs;
@@ -265,10 +344,13 @@ struct SimulatorImpl {
         }
     }
 
-    Simulator::PolarFrame render_polar(int index) const {
+    Simulator::PolarFrame render_polar(int index, double range_step_m) const {
         if (index < 0 || index >= frames)
             throw std::out_of_range("simulator: frame index " + std::to_string(index) + " outside [0, " +
                                     std::to_string(frames) + ")");
+        if (!valid_resolution(range_step_m))
+            throw std::invalid_argument("simulator: range step must be in (0, 100] metres per sample");
+        const PolarGeometry geometry = make_geometry(options, range_step_m);
         const int samples = geometry.samples;
         const std::int64_t a_new = newest_acquisition(index);
         const std::int64_t a_first = a_new - kSpokes + 1;
@@ -280,12 +362,13 @@ struct SimulatorImpl {
         amp.assign(static_cast<std::size_t>(rays) * samples, 0.0f);
         sea.assign(static_cast<std::size_t>(rays) * samples, 0);
         for (int q = 0; q < rays; ++q)
-            trace(k0 + q, amp.data() + static_cast<std::size_t>(q) * samples,
+            trace(k0 + q, geometry, amp.data() + static_cast<std::size_t>(q) * samples,
                   sea.data() + static_cast<std::size_t>(q) * samples);
 
         Simulator::PolarFrame out;
         out.stamp_s = epoch_s + tau_of(a_new);
         out.newest_acquisition = a_new;
+        out.range_step_m = range_step_m;
         // A plain constructor, not cv::Mat::zeros: a MatExpr goes through an operation object that OpenCV creates
         // lazily on first use, whose initialisation (inside uninstrumented OpenCV) ThreadSanitizer reports as a race
         // when the first frames render on two threads at once.
@@ -378,18 +461,29 @@ Simulator::Simulator(const ScenarioOptions& options) : impl_(std::make_shared<co
 
 int Simulator::frame_count() const { return impl_->frames; }
 RadarMeta Simulator::meta() const { return impl_->radar_meta; }
+RadarMeta Simulator::meta_of(int index) const { return impl_->meta_at(impl_->range_step_of(index)); }
+double Simulator::range_step_of(int index) const { return impl_->range_step_of(index); }
+PolarGeometry Simulator::polar_geometry_of(int index) const {
+    return SimulatorImpl::make_geometry(impl_->options, impl_->range_step_of(index));
+}
 const ScenarioOptions& Simulator::options() const { return impl_->options; }
-const PolarGeometry& Simulator::polar_geometry() const { return impl_->geometry; }
+const PolarGeometry& Simulator::polar_geometry() const { return impl_->base_geometry; }
 double Simulator::publication_period_s() const { return impl_->publication_spokes * impl_->spoke_period_s; }
 std::size_t Simulator::world_bytes() const { return impl_->world.cells.size(); }
 
-Simulator::PolarFrame Simulator::render_polar(int index) const { return impl_->render_polar(index); }
+Simulator::PolarFrame Simulator::render_polar(int index) const {
+    return impl_->render_polar(index, impl_->range_step_of(index));
+}
+Simulator::PolarFrame Simulator::render_polar(int index, double range_step_m) const {
+    return impl_->render_polar(index, range_step_m);
+}
 
 Simulator::Frame Simulator::render(int index) const {
-    PolarFrame polar = impl_->render_polar(index);
+    const double range_step_m = impl_->range_step_of(index);
+    PolarFrame polar = impl_->render_polar(index, range_step_m);
     Frame frame;
     frame.stamp_s = polar.stamp_s;
-    frame.image = impl_->converter.convert(polar.polar);
+    frame.image = impl_->to_cartesian(polar.polar, range_step_m);
     // The converter interpolates in range; the display keeps the radar's 4-bit levels.
     static const cv::Mat levels = [] {
         cv::Mat lut(1, 256, CV_8UC1);
@@ -397,7 +491,8 @@ Simulator::Frame Simulator::render(int index) const {
         return lut;
     }();
     cv::LUT(frame.image, levels, frame.image);
-    frame.azimuth_times = impl_->converter.azimuth_times(polar.spoke_time_s);
+    frame.azimuth_times = impl_->converter_at(range_step_m).azimuth_times(polar.spoke_time_s);
+    frame.meta = impl_->meta_at(range_step_m);
     frame.T_world_body = pose_at(polar.stamp_s);
     return frame;
 }
