@@ -12,6 +12,7 @@
 
 #include "sim/simulator.hpp"
 
+using lodestar::PolarGeometry;
 using lodestar::Pose2;
 using lodestar::RadarMeta;
 using lodestar::wrap_angle;
@@ -424,4 +425,230 @@ TEST_CASE("render is thread-safe: two threads give the same images as one") {
     for (int i = 0; i < 8; ++i) CHECK(same_image(sequential[i], parallel[i]));
     const sim::Simulator copy = s;  // copies share the world
     CHECK(same_image(copy.render(3).image, sequential[3]));
+}
+
+namespace {
+
+struct LandmarkHits {
+    int buoys = 0, buoys_hit = 0;
+};
+
+/// Buoys in frames `indices` of `s`, looked up at the pixel meta.body_to_pixel puts them (at the acquisition time
+/// of the spoke that saw them): how many are there, and how many show a saturated return within 2 pixels.
+LandmarkHits buoys_at_their_pixels(const sim::Simulator& s, std::initializer_list<int> indices) {
+    LandmarkHits out;
+    for (int i : indices) {
+        const auto f = s.render(i);
+        const RadarMeta& meta = f.meta;
+        for (const auto& l : s.landmarks_at(f.stamp_s)) {
+            if (l.kind != sim::Landmark::Kind::Buoy) continue;
+            Pose2 pose = f.T_world_body;
+            double t = f.stamp_s;
+            for (int iter = 0; iter < 3 && !std::isnan(t); ++iter) {
+                const Eigen::Vector2d p_body = pose.inverse() * l.position_world;
+                t = f.azimuth_times.at(std::atan2(p_body.y(), p_body.x()));
+                if (!std::isnan(t)) pose = s.pose_at(t);
+            }
+            if (std::isnan(t)) continue;
+            const Eigen::Vector2d p_body = pose.inverse() * l.position_world;
+            const double range = p_body.norm();
+            if (range < 60.0 || range > 0.95 * meta.inscribed_range_m()) continue;
+            const Eigen::Vector2d px = meta.body_to_pixel(p_body);
+            int best = 0;
+            for (int dr = -2; dr <= 2; ++dr)
+                for (int dc = -2; dc <= 2; ++dc) {
+                    const int r = static_cast<int>(std::lround(px.y())) + dr, c = static_cast<int>(std::lround(px.x())) + dc;
+                    if (r >= 0 && c >= 0 && r < f.image.rows && c < f.image.cols)
+                        best = std::max(best, static_cast<int>(f.image.at<std::uint8_t>(r, c)));
+                }
+            ++out.buoys;
+            out.buoys_hit += best >= 200;
+        }
+    }
+    return out;
+}
+
+}  // namespace
+
+TEST_CASE("an off-centre radar on an integer pixel: meta says so, landmarks are at their pixels") {
+    sim::ScenarioOptions o;  // 1024 px at 2.71 m
+    o.scenario = "linear-inport";
+    o.seed = 7;
+    o.frames = 40;
+    o.center_px = Eigen::Vector2i(700, 400);
+    const sim::Simulator s(o);
+    const RadarMeta meta = s.meta();
+    CHECK(meta.center_x_px == 700.0);
+    CHECK(meta.center_y_px == 400.0);
+    CHECK(meta.image_size_px == 1024);
+    const auto f = s.render(20);
+    REQUIRE(f.image.rows == 1024);
+    REQUIRE(f.image.cols == 1024);
+    // The blind zone (25 m) is around the radar pixel, not around the image centre.
+    CHECK(cv::countNonZero(f.image(cv::Rect(700 - 6, 400 - 6, 13, 13))) == 0);
+    CHECK(cv::countNonZero(f.image) > 1000);
+    // The radar's range is the same as for a centred radar: nothing beyond it, returns up to near it.
+    const double max_range_m = s.polar_geometry().max_range_m();
+    int beyond = 0, far = 0;
+    for (int r = 0; r < f.image.rows; ++r)
+        for (int c = 0; c < f.image.cols; ++c) {
+            if (!f.image.at<std::uint8_t>(r, c)) continue;
+            const double range = meta.pixel_to_body(c, r).norm();
+            beyond += range > max_range_m + 2 * meta.resolution_m_per_px;
+            far += range > 0.8 * max_range_m;
+        }
+    CHECK(beyond == 0);
+    CHECK(far > 0);
+    // Buoys: the same ones at their pixels as with the radar at the image centre (some are in a ship's shadow).
+    const LandmarkHits hits = buoys_at_their_pixels(s, {10, 20, 30});
+    sim::ScenarioOptions centred_options = o;
+    centred_options.center_px.reset();
+    const LandmarkHits centred_hits = buoys_at_their_pixels(sim::Simulator(centred_options), {10, 20, 30});
+    MESSAGE("off-centre radar at (700, 400): " << hits.buoys_hit << " of " << hits.buoys
+                                               << " buoys at their pixel; centred radar: " << centred_hits.buoys_hit
+                                               << " of " << centred_hits.buoys);
+    REQUIRE(hits.buoys >= 5);
+    CHECK(hits.buoys == centred_hits.buoys);
+    CHECK(hits.buoys_hit == centred_hits.buoys_hit);
+    CHECK(hits.buoys_hit >= 0.6 * hits.buoys);
+
+    // A centre on the integer pixel (512, 512), as in the external sequences: the same image shifted by whole
+    // pixels, exactly, wherever both images hold the radar's range.
+    o.center_px = Eigen::Vector2i(512, 512);
+    const sim::Simulator at_512(o);
+    CHECK(at_512.meta().center_x_px == 512.0);
+    const cv::Mat g = at_512.render(20).image;
+    REQUIRE(g.rows == 1024);
+    int compared = 0, differ = 0;
+    for (int r = 0; r < 1024; ++r)
+        for (int c = 0; c < 1024; ++c) {
+            const int r2 = r - 400 + 512, c2 = c - 700 + 512;
+            if (r2 < 0 || c2 < 0 || r2 >= 1024 || c2 >= 1024) continue;
+            ++compared;
+            differ += f.image.at<std::uint8_t>(r, c) != g.at<std::uint8_t>(r2, c2);
+        }
+    CHECK(compared > 400000);
+    CHECK(differ == 0);
+    o.center_px = Eigen::Vector2i(1024, 10);
+    CHECK_THROWS_AS(sim::Simulator{o}, std::invalid_argument);
+    o.center_px = Eigen::Vector2i(-1, 10);
+    CHECK_THROWS_AS(sim::Simulator{o}, std::invalid_argument);
+}
+
+TEST_CASE("Pohang-like 2048 px images: full size, finer resolution, landmarks at their pixels") {
+    sim::ScenarioOptions o;
+    o.scenario = "linear-inport";
+    o.seed = 7;
+    o.frames = 40;
+    o.size_px = 2048;
+    o.resolution_m = 1.355;  // the default range (1.39 km) at twice the pixel density
+    const sim::Simulator s(o);
+    const RadarMeta meta = s.meta();
+    CHECK(meta.image_size_px == 2048);
+    CHECK(meta.center_x_px == doctest::Approx(1023.5));
+    CHECK(meta.resolution_m_per_px == doctest::Approx(1.355));
+    CHECK(s.polar_geometry().samples == 1025);
+    const LandmarkHits hits = buoys_at_their_pixels(s, {10, 30});
+    MESSAGE("2048 px: " << hits.buoys_hit << " of " << hits.buoys << " buoys at their pixel");
+    REQUIRE(hits.buoys >= 5);
+    CHECK(hits.buoys_hit >= 0.6 * hits.buoys);  // as at 1024 px, some buoys are in the shadow of a ship
+}
+
+TEST_CASE("publication period option: images overlap by the stale fraction") {
+    sim::ScenarioOptions o = small_options("linear-inport", 4);
+    o.frames = 3;
+    o.publication_period_s = 1.25;
+    const sim::Simulator s(o);
+    CHECK(s.publication_period_s() == doctest::Approx(1.25).epsilon(0.001));
+    CHECK(s.stamp_of(1) - s.stamp_of(0) == doctest::Approx(1.25).epsilon(0.001));
+    // Half of each image's spokes are those of the previous image (same acquisition times).
+    const auto a = s.render_polar(1), b = s.render_polar(2);
+    int shared = 0, acquired = 0;
+    for (std::size_t k = 0; k < a.spoke_time_s.size(); ++k) {
+        if (std::isnan(b.spoke_time_s[k])) continue;
+        ++acquired;
+        shared += a.spoke_time_s[k] == b.spoke_time_s[k];
+    }
+    CHECK(shared == doctest::Approx(0.5 * acquired).epsilon(0.02));
+    o.publication_period_s = 3.0;  // more than a revolution: spokes would never be published
+    CHECK_THROWS_AS(sim::Simulator{o}, std::invalid_argument);
+}
+
+TEST_CASE("range steps: a new range changes the sample spacing, landmarks stay at their metric place") {
+    sim::ScenarioOptions o = small_options("linear-inport", 7);
+    o.resolution_m = 2.71;  // 512 px: 694 m of range, then 1389 m from frame 20 on
+    o.frames = 40;
+    o.range_steps = {{20, 5.42}};
+    const sim::Simulator s(o);
+    CHECK(s.range_step_of(19) == 2.71);
+    CHECK(s.range_step_of(20) == 5.42);
+    CHECK(s.polar_geometry_of(20).range_step_m == 5.42);
+    CHECK(s.polar_geometry_of(20).samples == s.polar_geometry_of(19).samples);  // same samples per spoke
+    CHECK(s.meta_of(19).resolution_m_per_px == 2.71);
+    CHECK(s.meta_of(39).resolution_m_per_px == 5.42);
+    const auto after = s.render(24);
+    CHECK(after.meta.resolution_m_per_px == 5.42);
+    CHECK(after.image.rows == 512);
+    CHECK(same_image(s.render_polar(24).polar, s.render_polar(24, 5.42).polar));
+
+    // The same revolution at both ranges: every buoy in range of both shows its strongest return at the same
+    // metric range, i.e. at half the sample index in the coarse spokes.
+    const PolarGeometry gf = s.polar_geometry_of(19), gc = s.polar_geometry_of(20);
+    int buoys = 0, agree = 0, far_only = 0, beyond_short_range = 0;
+    for (int index : {24, 30, 36}) {
+        const auto fine = s.render_polar(index, 2.71), coarse = s.render_polar(index, 5.42);
+        CHECK(coarse.range_step_m == 5.42);
+        REQUIRE(fine.spoke_time_s.size() == coarse.spoke_time_s.size());  // same spokes, same times
+        for (std::size_t k = 0; k < fine.spoke_time_s.size(); ++k)
+            REQUIRE((fine.spoke_time_s[k] == coarse.spoke_time_s[k] ||
+                     (std::isnan(fine.spoke_time_s[k]) && std::isnan(coarse.spoke_time_s[k]))));
+        // The longer range sees beyond the shorter one.
+        beyond_short_range += cv::countNonZero(coarse.polar.colRange(gf.samples / 2 + 2, gc.samples));
+        for (const auto& l : s.landmarks_at(fine.stamp_s)) {
+            if (l.kind != sim::Landmark::Kind::Buoy) continue;
+            Pose2 pose = s.pose_at(fine.stamp_s);
+            int spoke = 0;
+            for (int iter = 0; iter < 3; ++iter) {
+                const Eigen::Vector2d p = pose.inverse() * l.position_world;
+                spoke = gf.spoke_of(std::atan2(p.y(), p.x()));
+                if (std::isnan(fine.spoke_time_s[spoke])) break;
+                pose = s.pose_at(fine.spoke_time_s[spoke]);
+            }
+            if (std::isnan(fine.spoke_time_s[spoke])) continue;
+            const double range = (pose.inverse() * l.position_world).norm();
+            if (range < 60.0 || range > gc.max_range_m() - 10.0) continue;
+            // Range of the strongest return near the expected sample, in the spoke and its neighbours.
+            auto peak_range = [&](const cv::Mat& polar, const PolarGeometry& g) {
+                const int b0 = static_cast<int>(std::lround(range / g.range_step_m));
+                int best = 0;
+                double at = -1.0;
+                for (int ds = -2; ds <= 2; ++ds) {
+                    const std::uint8_t* row = polar.ptr<std::uint8_t>((spoke + ds + g.spokes) % g.spokes);
+                    for (int b = std::max(0, b0 - 3); b <= std::min(g.samples - 1, b0 + 3); ++b)
+                        if (row[b] > best) best = row[b], at = b * g.range_step_m;
+                }
+                return best >= 200 ? at : -1.0;
+            };
+            const double in_coarse = peak_range(coarse.polar, gc);
+            if (range > gf.max_range_m() - 10.0) {
+                far_only += in_coarse >= 0.0;  // beyond the short range: seen only after the step
+                continue;
+            }
+            const double in_fine = peak_range(fine.polar, gf);
+            if (in_fine < 0.0 || in_coarse < 0.0) continue;
+            ++buoys;
+            agree += std::abs(in_fine - in_coarse) <= 1.5 * gc.range_step_m;
+        }
+    }
+    MESSAGE("range step 2.71 -> 5.42 m: " << agree << " of " << buoys << " buoys at the same range, " << far_only
+                                          << " seen only at the longer range, " << beyond_short_range
+                                          << " returns beyond the shorter range");
+    REQUIRE(buoys >= 3);
+    CHECK(agree == buoys);
+    CHECK(beyond_short_range > 1000);
+
+    o.range_steps = {{20, 5.42}, {10, 2.71}};  // not increasing
+    CHECK_THROWS_AS(sim::Simulator{o}, std::invalid_argument);
+    o.range_steps = {{3, -1.0}};
+    CHECK_THROWS_AS(sim::Simulator{o}, std::invalid_argument);
 }
