@@ -337,7 +337,9 @@ int main(int argc, char** argv) {
     simulate->add_option("--frames", sim_options.frames, "frames (0 = the scenario's default)");
     simulate->add_option("--seed", sim_options.seed, "random seed")->capture_default_str();
     simulate->add_option("--size", sim_options.size_px, "image size in pixels")->capture_default_str();
-    simulate->add_option("--resolution", sim_options.resolution_m, "metres per pixel")->capture_default_str();
+    double sim_resolution = 0.0;
+    simulate->add_option("--resolution", sim_resolution,
+                         "metres per pixel (default 2.71 x 1024 / size: the same 1.39 km of range at any size)");
     simulate->add_option("--publication-period", sim_options.publication_period_s,
                          "seconds between images (0 = the scenario's; below the 2.5 s revolution images overlap)");
     simulate->add_option("--center", sim_center, "radar pixel X Y (column row, integers; default the image centre)")
@@ -407,6 +409,8 @@ int main(int argc, char** argv) {
                 return 0;
             }
             if (sim_output.empty()) throw UsageError("simulate needs --output DIR (or --list)");
+            sim_options.resolution_m =
+                simulate->count("--resolution") ? sim_resolution : 2.71 * 1024.0 / std::max(1, sim_options.size_px);
             sim_how.spoke_times = parse_on_off("--spoke-times", sim_spoke_times);
             sim_how.image_size = !sim_no_image_size;
             sim_how.progress = !sim_quiet;
