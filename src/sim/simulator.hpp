@@ -64,7 +64,8 @@ public:
     explicit Simulator(const ScenarioOptions& options);
 
     int frame_count() const;
-    /// Resolution (of frame 0), centre, size, contour_rcs, spokes per revolution, rotation period.
+    /// Resolution (`resolution_m`, the range before any range step), centre, size, contour_rcs, spokes per
+    /// revolution, rotation period.
     RadarMeta meta() const;
     /// The metadata of frame `index`: meta() at the frame's own range (range_steps).
     RadarMeta meta_of(int index) const;
@@ -113,7 +114,7 @@ public:
     bool is_land(const Eigen::Vector2d& p_world) const;
 
     const ScenarioOptions& options() const;
-    /// Polar geometry of frame 0; polar_geometry_of(index) at frame `index`'s range.
+    /// Polar geometry at `resolution_m` (before any range step); polar_geometry_of(index) at frame `index`'s range.
     const PolarGeometry& polar_geometry() const;
     PolarGeometry polar_geometry_of(int index) const;
     double publication_period_s() const;
