@@ -3,8 +3,9 @@
 // `lodestar run SEQ` does (default preset), must give translation APE at most 0.3 % of the path and rotation APE
 // at most 0.5 deg after SE(2) alignment (the issue's "Done when"). Skipped with a message when the data are absent.
 //
-// Known open: these targets are not met yet (rotation accuracy without spoke times, issue 13; the lead and helper
-// "accuracy" work on it), so the cases are marked may_fail; the figures they print are the current state.
+// Known open: the rotation target is not met yet on harbour-steep-turns and coastal-low-rcs (see docs/results.md,
+// "Data the project did not make"), so those two cases are marked may_fail; the figures they print are the
+// current state. inport-overlap-no-spoke-times meets both targets and must keep them.
 #include <doctest/doctest.h>
 #include <fmt/format.h>
 
@@ -67,8 +68,7 @@ TEST_CASE("external-sim/harbour-steep-turns offline: APE <= 0.3 % of the path, r
     check_external("harbour-steep-turns");
 }
 
-TEST_CASE("external-sim/inport-overlap-no-spoke-times offline: APE <= 0.3 % of the path, rotation <= 0.5 deg" *
-          doctest::may_fail()) {
+TEST_CASE("external-sim/inport-overlap-no-spoke-times offline: APE <= 0.3 % of the path, rotation <= 0.5 deg") {
     check_external("inport-overlap-no-spoke-times");
 }
 
