@@ -47,7 +47,12 @@ std::string describe(const MatrixCase& c) {
                        c.contour == ContourRcs::High ? "high" : "low", c.tcp ? "tcp" : "file");
 }
 
-int frames_of(const MatrixCase& c) { return c.overlap ? 60 : 40; }
+/// Sanitizer builds (several times slower) run 12-frame voyages of the 1024 px cases and check everything but
+/// the accuracy target, which such short voyages cannot meet (see below); the release suite checks it.
+int frames_of(const MatrixCase& c) {
+    if (test::sanitized_build()) return 12;
+    return c.overlap ? 60 : 40;
+}
 
 /// The voyages, simulated once per process (the slow part) into one scratch directory. High-RCS contours:
 /// `linear-inport`, low: `curved-outport`; overlapping publication is the same voyage published every 1.0 s (as
@@ -127,6 +132,10 @@ graph::RunReport run_streamed(const fs::path& seq, const fs::path& out, graph::R
 
 void check_case(const MatrixCase& c) {
     INFO(describe(c));
+    if (test::sanitized_build() && c.size_px != 1024) {
+        MESSAGE(describe(c) << ": not run in a sanitizer build (the 1024 px cases cover the same code)");
+        return;
+    }
     const auto t0 = std::chrono::steady_clock::now();
     const fs::path seq = matrix_sequence(c);
     const int frames = frames_of(c);
@@ -177,6 +186,7 @@ void check_case(const MatrixCase& c) {
                         describe(c), a.read, a.processed, a.skipped, a.dropped, ape, percent, path, rot,
                         run_s > 0 ? a.delivered / run_s : 0.0, std::chrono::duration<double>(t1 - t0).count(),
                         run_s));
+    if (test::sanitized_build()) return;  // 12 frames: the first frames dominate, no accuracy target
     CHECK(path > 50.0);
     CHECK(percent <= kMaxApePercentOfPath);
     CHECK(rot <= kMaxRotationApeDeg);
