@@ -29,6 +29,12 @@ void check_external(const std::string& name) {
         MESSAGE("skipped: " << seq.string() << " not found (set LODESTAR_DATA_DIR to the shared data)");
         return;
     }
+    if (test::sanitized_build()) {
+        // 180-270 frames each would take many minutes under a sanitizer; test_matrix runs the same code paths
+        // (no spoke times, overlap, off-centre radar) on short voyages there.
+        MESSAGE("not run in a sanitizer build: " << name << " (the release suite runs it)");
+        return;
+    }
     // What makes these sequences unlike the project's own: checked, so the test keeps testing that.
     CHECK_FALSE(fs::exists(seq / "radar" / "azimuth_times.bin"));
 
