@@ -85,7 +85,7 @@ ReplayReport replay_to_tcp(const ReplayRequest& request) {
 
     ReplayReport report;
     bool configured = false;
-    int spokes = 0, samples = 0;
+    io::CartesianReplayGeometry geometry;
     while (!(request.stop_requested && request.stop_requested->load())) {
         std::optional<io::SourceFrame> next = source->next();
         if (!next) break;
@@ -98,12 +98,11 @@ ReplayReport replay_to_tcp(const ReplayRequest& request) {
             continue;
         }
         if (!configured) {
-            spokes = request.spokes > 0 ? request.spokes
-                                        : (frame.meta.spokes_per_revolution > 0 ? frame.meta.spokes_per_revolution : 2048);
-            samples = request.samples > 0
-                          ? request.samples
-                          : std::max(2, static_cast<int>(frame.meta.inscribed_range_m() / frame.meta.resolution_m_per_px));
-            server.set_config(io::stream_config_for_image(frame.meta, spokes, samples, request.input));
+            geometry = io::cartesian_replay_geometry(frame.meta, request.spokes, request.samples);
+            // A recording without per-spoke times gets times derived from the stamp and the rotation period
+            // (image_to_spokes), marked as such so that the client does not take them for acquisition times.
+            server.set_config(
+                io::stream_config_for_image(frame.meta, geometry, !frame.azimuth_times.empty(), request.input));
             if (!server.wait_for_client(request.client_wait_s)) {
                 if (request.stop_requested && request.stop_requested->load()) break;
                 throw io::InputError(fmt::format("{}: no client connected within {} s", request.listen,
@@ -111,7 +110,7 @@ ReplayReport replay_to_tcp(const ReplayRequest& request) {
             }
             configured = true;
         }
-        server.send(io::image_to_spokes(frame, spokes, samples));
+        server.send(io::image_to_spokes(frame, geometry));
         ++report.frames;
     }
     if (configured) server.send_end();

@@ -46,13 +46,24 @@ RadarMeta RevolutionAssembler::meta() const {
     RadarMeta m;
     if (converter_) m = converter_->meta();
     m.contour_rcs = options_.contour_rcs;
-    m.rotation_period_s = options_.rotation_period_s > 0 ? options_.rotation_period_s : measured_period_s_;
+    m.rotation_period_s = options_.rotation_period_s > 0 || !options_.spoke_times_measured ? options_.rotation_period_s
+                                                                                            : measured_period_s_;
     return m;
+}
+
+void RevolutionAssembler::set_source_grid(const std::optional<CartesianGrid>& grid) {
+    if (grid == options_.source_grid) return;
+    options_.source_grid = grid;
+    converter_.reset();
 }
 
 void RevolutionAssembler::ensure_converter() {
     const PolarGeometry polar = geometry_->polar();
     if (converter_ && converter_->polar() == polar) return;
+    if (options_.source_grid) {
+        converter_ = std::make_shared<const ScanConverter>(polar, *options_.source_grid, PolarInterpolation::Nearest);
+        return;
+    }
     const double resolution = options_.resolution_m_per_px > 0
                                   ? options_.resolution_m_per_px
                                   : geometry_->range_last_m / (options_.image_size_px / 2.0);
@@ -116,7 +127,7 @@ bool RevolutionAssembler::publish(std::vector<SourceFrame>& out, double stamp_s)
     f.stamp_s = stamp_s;
     f.image = converter_->convert(polar_);
     f.meta = meta();
-    f.azimuth_times = spoke_azimuth_times(converter_->polar(), times_);
+    if (options_.spoke_times_measured) f.azimuth_times = spoke_azimuth_times(converter_->polar(), times_);
     f.origin = fmt::format("{} frame {} ({} of {} spokes)", options_.origin, f.seq, filled_count_, n);
     out.push_back(std::move(f));
     ++counters_.frames_read;
@@ -244,7 +255,15 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
 
 void RevolutionAssembler::finish(std::vector<SourceFrame>& out) {
     if (options_.mode == AssemblyMode::Revolution) {
-        if (open_ && filled_count_ > 0) ++counters_.dropped["revolution_incomplete_at_end"];
+        // A revolution whose every angle arrived is complete although the seam was not crossed again (a
+        // recording ends after its last spoke): it is published; anything less is dropped.
+        if (open_ && geometry_ && filled_count_ == geometry_->spokes_per_revolution) {
+            double newest = -std::numeric_limits<double>::infinity();
+            for (int i = 0; i < geometry_->spokes_per_revolution; ++i) newest = std::max(newest, times_[i]);
+            if (publish(out, newest)) ++completed_;
+        } else if (open_ && filled_count_ > 0) {
+            ++counters_.dropped["revolution_incomplete_at_end"];
+        }
     } else if (geometry_ && filled_count_ > 0) {
         double newest = -std::numeric_limits<double>::infinity();
         for (int i = 0; i < geometry_->spokes_per_revolution; ++i)

@@ -32,6 +32,12 @@ struct AssemblerOptions {
     int direction = -1;               ///< angle index direction of the stream (-1 clockwise, marine)
     double azimuth_offset_rad = 0.0;  ///< azimuth of angle index 0, counter-clockwise from the bow
     double rotation_period_s = 0.0;   ///< known rotation period for the metadata; 0 = measured from the seam
+    /// False when the spoke times were made up by the producer (SpokeTimeSource::Derived): frames then carry no
+    /// azimuth times and the rotation period is only the one given (0 = unknown), never measured from the seam.
+    bool spoke_times_measured = true;
+    /// Set: images on this grid with nearest-sample conversion (spokes sampled from Cartesian images on it);
+    /// else `image_size_px` square, radar at the centre, `resolution_m_per_px`, linear in range.
+    std::optional<CartesianGrid> source_grid;
     std::string origin = "spokes";    ///< prefix of SourceFrame::origin
 };
 
@@ -50,6 +56,9 @@ public:
     /// Sets the known rotation period reported in the metadata (0: measured).
     void set_rotation_period(double period_s) { options_.rotation_period_s = period_s; }
     void set_contour_rcs(ContourRcs rcs) { options_.contour_rcs = rcs; }
+    void set_spoke_times_measured(bool measured) { options_.spoke_times_measured = measured; }
+    /// Sets the Cartesian grid of the frames from now on (the open revolution is kept: only its image changes).
+    void set_source_grid(const std::optional<CartesianGrid>& grid);
     /// Drops the open revolution (e.g. after a reconnect), counted with `reason`.
     void restart(const std::string& reason);
 

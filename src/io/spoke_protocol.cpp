@@ -14,6 +14,9 @@ namespace {
 constexpr std::int64_t kUnknownTimeNs = std::numeric_limits<std::int64_t>::min();
 constexpr std::size_t kPerSpokeOverhead = 8 + 4 + 8 + 2;
 constexpr std::size_t kSpokesFixed = 8 + 2;
+/// STREAM_CONFIG flags (the byte after the time source): bit 0, a source grid follows the name.
+constexpr std::uint8_t kConfigFlagSourceGrid = 0x01;
+constexpr std::size_t kSourceGridBytes = 4 + 3 * 8;
 
 struct Writer {
     std::vector<std::uint8_t>& out;
@@ -84,6 +87,17 @@ std::string check_config(const SpokeStreamConfig& c) {
     if (!g.empty()) return g;
     if (!(c.rotation_period_s >= 0) || !std::isfinite(c.rotation_period_s)) return "rotation period not >= 0";
     if (c.name.size() > kSpokeProtocolMaxName) return "stream name too long";
+    if (c.time_source != SpokeTimeSource::Arrival && c.time_source != SpokeTimeSource::Sensor &&
+        c.time_source != SpokeTimeSource::Derived)
+        return "unknown time source";
+    if (c.source_grid) {
+        const CartesianGrid& g = *c.source_grid;
+        if (g.size_px < 8 || g.size_px > 8192) return "source grid size outside [8, 8192] px";
+        if (!(g.resolution_m_per_px > 0) || !std::isfinite(g.resolution_m_per_px)) return "source grid resolution";
+        if (!std::isfinite(g.center_x_px) || !std::isfinite(g.center_y_px) || g.center_x_px < 0 ||
+            g.center_y_px < 0 || g.center_x_px > g.size_px - 1 || g.center_y_px > g.size_px - 1)
+            return "source grid centre outside the image";
+    }
     return {};
 }
 
@@ -127,11 +141,17 @@ std::vector<std::uint8_t> encode_stream_config(const SpokeStreamConfig& c) {
     w.u8(static_cast<std::uint8_t>(static_cast<std::int8_t>(c.direction)));
     w.u8(c.contour_rcs == ContourRcs::High ? 0 : 1);
     w.u8(static_cast<std::uint8_t>(c.time_source));
-    w.u8(0);
+    w.u8(c.source_grid ? kConfigFlagSourceGrid : 0);
     w.f64(c.azimuth_offset_rad);
     w.f64(c.rotation_period_s);
     w.u8(static_cast<std::uint8_t>(c.name.size()));
     w.bytes(reinterpret_cast<const std::uint8_t*>(c.name.data()), c.name.size());
+    if (c.source_grid) {
+        w.u32(static_cast<std::uint32_t>(c.source_grid->size_px));
+        w.f64(c.source_grid->resolution_m_per_px);
+        w.f64(c.source_grid->center_x_px);
+        w.f64(c.source_grid->center_y_px);
+    }
     return frame(SpokeMessageType::StreamConfig, body, true);
 }
 
@@ -261,7 +281,7 @@ std::optional<SpokeMessage> SpokeStreamDecoder::next() {
         if (type == static_cast<std::uint8_t>(SpokeMessageType::KeepAlive)) type_max = 0;
         if (type == static_cast<std::uint8_t>(SpokeMessageType::EndOfStream)) type_max = 12;
         if (type == static_cast<std::uint8_t>(SpokeMessageType::StreamConfig))
-            type_max = 45 + kSpokeProtocolMaxName + 4;
+            type_max = 45 + kSpokeProtocolMaxName + kSourceGridBytes + 4;
         if (type == static_cast<std::uint8_t>(SpokeMessageType::Spokes) && config_)
             type_max = std::min<std::size_t>(type_max, kSpokesFixed + 4 +
                                                            static_cast<std::size_t>(kSpokeProtocolMaxBatch) *
@@ -311,18 +331,30 @@ std::optional<SpokeMessage> SpokeStreamDecoder::next() {
             const auto direction = static_cast<std::int8_t>(r.u8());
             const std::uint8_t rcs = r.u8();
             const std::uint8_t source = r.u8();
-            r.u8();
+            const std::uint8_t flags = r.u8();
             c.azimuth_offset_rad = r.f64();
             c.rotation_period_s = r.f64();
             const std::size_t name_size = r.u8();
-            if (r.need(name_size)) c.name.assign(reinterpret_cast<const char*>(body + r.at), name_size);
-            r.at += name_size;
+            if (r.need(name_size)) {
+                c.name.assign(reinterpret_cast<const char*>(body + r.at), name_size);
+                r.at += name_size;
+            }
+            if (flags & kConfigFlagSourceGrid) {
+                CartesianGrid g;
+                const std::uint32_t size = r.u32();
+                g.size_px = size > 8192u ? -1 : static_cast<int>(size);
+                g.resolution_m_per_px = r.f64();
+                g.center_x_px = r.f64();
+                g.center_y_px = r.f64();
+                c.source_grid = g;
+            }
             c.spokes_per_revolution = spokes > static_cast<std::uint32_t>(kMaxSpokesPerRevolution) ? -1 : int(spokes);
             c.samples_per_spoke = samples > static_cast<std::uint32_t>(kMaxSamplesPerSpoke) ? -1 : int(samples);
             c.direction = direction;
             c.contour_rcs = rcs == 0 ? ContourRcs::High : ContourRcs::Low;
             c.time_source = static_cast<SpokeTimeSource>(source);
-            if (!r.ok || r.at != body_size || rcs > 1 || source > 1 || !check_config(c).empty()) {
+            if (!r.ok || r.at != body_size || rcs > 1 || source > 2 || (flags & ~kConfigFlagSourceGrid) != 0 ||
+                !check_config(c).empty()) {
                 reject("malformed_config");
                 continue;
             }

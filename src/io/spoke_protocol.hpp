@@ -34,7 +34,13 @@ enum class SpokeMessageType : std::uint8_t {
 };
 
 /// Where spoke times come from.
-enum class SpokeTimeSource : std::uint8_t { Arrival = 0, Sensor = 1 };
+enum class SpokeTimeSource : std::uint8_t {
+    Arrival = 0,  ///< arrival time at the producer
+    Sensor = 1,   ///< the sensor's acquisition time of each spoke
+    Derived = 2,  ///< made up by the producer from the publication time and the rotation period (a recording
+                  ///< without per-spoke times): good for ordering and stamps, not acquisition times; the client
+                  ///< attaches no per-spoke times to its frames, as the offline run of the recording has none
+};
 
 /// Content of a STREAM_CONFIG message.
 struct SpokeStreamConfig {
@@ -48,6 +54,9 @@ struct SpokeStreamConfig {
     ContourRcs contour_rcs = ContourRcs::High;
     SpokeTimeSource time_source = SpokeTimeSource::Sensor;
     std::string name;  ///< at most kSpokeProtocolMaxName bytes
+    /// Set when the spokes were sampled (nearest pixel) from Cartesian images on this grid: the client rebuilds
+    /// images on the same grid with nearest-sample conversion, the inverse of that sampling (lodestar replay).
+    std::optional<CartesianGrid> source_grid;
 
     SpokeGeometry geometry() const;
     bool operator==(const SpokeStreamConfig&) const = default;

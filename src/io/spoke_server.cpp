@@ -166,16 +166,48 @@ void SpokeServer::send_end(double timeout_s) {
     drop_client();
 }
 
+namespace {
+RadarMeta complete_meta(const RadarMeta& meta, const cv::Mat* image) {
+    RadarMeta m = meta;
+    if (m.image_size_px == 0 && image) m.image_size_px = image->rows;
+    if (!(m.resolution_m_per_px > 0) || !std::isfinite(m.resolution_m_per_px))
+        throw std::invalid_argument("image_to_spokes: resolution unknown");
+    if (!(m.inscribed_range_m() > 0)) throw std::invalid_argument("image_to_spokes: radar centre outside the image");
+    return m;
+}
+}  // namespace
+
+CartesianReplayGeometry cartesian_replay_geometry(const RadarMeta& meta_in, int spokes, int samples) {
+    const RadarMeta meta = complete_meta(meta_in, nullptr);
+    CartesianReplayGeometry g;
+    g.spokes = spokes > 0 ? spokes : (meta.spokes_per_revolution > 0 ? meta.spokes_per_revolution : 2048);
+    if (samples > 0) {
+        g.samples = samples;
+        g.range_last_m = meta.inscribed_range_m();
+    } else {
+        const double pixels = std::floor(meta.inscribed_range_m() / meta.resolution_m_per_px + 1e-9);
+        g.samples = std::max(2, static_cast<int>(pixels) + 1);
+        g.range_last_m = (g.samples - 1) * meta.resolution_m_per_px;
+    }
+    if (g.spokes < 1 || g.spokes > kMaxSpokesPerRevolution || g.samples < 2 || g.samples > kMaxSamplesPerSpoke)
+        throw std::invalid_argument("image_to_spokes: spokes or samples out of bounds");
+    return g;
+}
+
 std::vector<Spoke> image_to_spokes(const RadarFrame& frame, int spokes, int samples) {
+    const RadarMeta meta = complete_meta(frame.meta, &frame.image);
+    return image_to_spokes(frame, CartesianReplayGeometry{spokes, samples, meta.inscribed_range_m()});
+}
+
+std::vector<Spoke> image_to_spokes(const RadarFrame& frame, const CartesianReplayGeometry& geometry) {
     const cv::Mat& img = frame.image;
     if (img.empty() || img.type() != CV_8UC1) throw std::invalid_argument("image_to_spokes: need an 8-bit image");
-    if (spokes < 1 || spokes > kMaxSpokesPerRevolution || samples < 2 || samples > kMaxSamplesPerSpoke)
+    const int spokes = geometry.spokes, samples = geometry.samples;
+    if (spokes < 1 || spokes > kMaxSpokesPerRevolution || samples < 2 || samples > kMaxSamplesPerSpoke ||
+        !(geometry.range_last_m > 0))
         throw std::invalid_argument("image_to_spokes: spokes or samples out of bounds");
-    RadarMeta meta = frame.meta;
-    if (meta.image_size_px == 0) meta.image_size_px = img.rows;
-    if (!(meta.resolution_m_per_px > 0)) throw std::invalid_argument("image_to_spokes: resolution unknown");
-    const double range = meta.inscribed_range_m();
-    if (!(range > 0)) throw std::invalid_argument("image_to_spokes: radar centre outside the image");
+    const RadarMeta meta = complete_meta(frame.meta, &img);
+    const double range = geometry.range_last_m;
     const double period = meta.rotation_period_s > 0 ? meta.rotation_period_s : 0.0;
     std::vector<Spoke> out(static_cast<std::size_t>(spokes));
     for (int a = 0; a < spokes; ++a) {
@@ -190,17 +222,16 @@ std::vector<Spoke> image_to_spokes(const RadarFrame& frame, int spokes, int samp
         for (int b = 0; b < samples; ++b) {
             const double r = b * range / (samples - 1);
             const Eigen::Vector2d px = meta.body_to_pixel({r * c, r * sn});
-            const double x = px.x(), y = px.y();
-            const int x0 = static_cast<int>(std::floor(x)), y0 = static_cast<int>(std::floor(y));
-            if (x0 < 0 || y0 < 0 || x0 >= img.cols || y0 >= img.rows) continue;
-            const int x1 = std::min(x0 + 1, img.cols - 1), y1 = std::min(y0 + 1, img.rows - 1);
-            const double fx = x - x0, fy = y - y0;
-            const double v = (1 - fy) * ((1 - fx) * img.at<std::uint8_t>(y0, x0) + fx * img.at<std::uint8_t>(y0, x1)) +
-                             fy * ((1 - fx) * img.at<std::uint8_t>(y1, x0) + fx * img.at<std::uint8_t>(y1, x1));
-            s.samples[static_cast<std::size_t>(b)] = static_cast<std::uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+            // Nearest pixel: the image's own levels, no blur (a bilinear sample of a 4-bit image followed by the
+            // client's conversion smears edges across the contour thresholds).
+            const long x = std::lround(px.x()), y = std::lround(px.y());
+            if (x < 0 || y < 0 || x >= img.cols || y >= img.rows) continue;
+            s.samples[static_cast<std::size_t>(b)] = img.at<std::uint8_t>(static_cast<int>(y), static_cast<int>(x));
         }
         double t =
             frame.azimuth_times.empty() ? std::numeric_limits<double>::quiet_NaN() : frame.azimuth_times.at(azimuth);
+        // Derived: a uniform clockwise sweep from the bow ending at the stamp (spoke N - 1 at the stamp), within one
+        // spoke of what acquisition_time() assumes for an image without times.
         if (!std::isfinite(t)) t = frame.stamp_s - period * (spokes - 1 - a) / spokes;
         s.time_s = t;
     }
@@ -208,17 +239,25 @@ std::vector<Spoke> image_to_spokes(const RadarFrame& frame, int spokes, int samp
 }
 
 SpokeStreamConfig stream_config_for_image(const RadarMeta& meta, int spokes, int samples, const std::string& name) {
+    const RadarMeta m = complete_meta(meta, nullptr);
+    return stream_config_for_image(m, CartesianReplayGeometry{spokes, samples, m.inscribed_range_m()}, true, name);
+}
+
+SpokeStreamConfig stream_config_for_image(const RadarMeta& meta, const CartesianReplayGeometry& geometry,
+                                          bool spoke_times_known, const std::string& name) {
     SpokeStreamConfig c;
-    c.spokes_per_revolution = spokes;
-    c.samples_per_spoke = samples;
+    c.spokes_per_revolution = geometry.spokes;
+    c.samples_per_spoke = geometry.samples;
     c.range_first_m = 0.0;
-    c.range_last_m = meta.inscribed_range_m();
+    c.range_last_m = geometry.range_last_m;
     c.direction = -1;
     c.azimuth_offset_rad = 0.0;
     c.rotation_period_s = meta.rotation_period_s;
     c.contour_rcs = meta.contour_rcs;
-    c.time_source = SpokeTimeSource::Sensor;
+    c.time_source = spoke_times_known ? SpokeTimeSource::Sensor : SpokeTimeSource::Derived;
     c.name = name.substr(0, kSpokeProtocolMaxName);
+    if (meta.image_size_px > 0)
+        c.source_grid = CartesianGrid{meta.image_size_px, meta.resolution_m_per_px, meta.center_x_px, meta.center_y_px};
     return c;
 }
 

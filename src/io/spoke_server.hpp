@@ -86,14 +86,36 @@ private:
     std::atomic<bool> stop_{false};
 };
 
-/// Samples a Cartesian head-up radar image into `spokes` x `samples` polar spokes by bilinear interpolation.
-/// Spoke a points at azimuth -2*pi*a/spokes (clockwise from the bow, as marine radars); sample b lies at
-/// range b * R / (samples - 1), R = the inscribed range of the image. Per-spoke times come from the frame's
-/// azimuth times where known, else from a uniform sweep of one rotation period (meta.rotation_period_s, or
-/// all at the stamp when unknown) ending at the stamp. Throws std::invalid_argument on an empty image or bad sizes.
+/// How `lodestar replay` turns Cartesian images into spokes: `samples` samples from range 0 to `range_last_m`.
+struct CartesianReplayGeometry {
+    int spokes = 0;
+    int samples = 0;
+    double range_last_m = 0.0;
+};
+
+/// The default replay geometry of images with this metadata: the radar's spokes per revolution (2048 when
+/// unknown), one sample per pixel of range (sample spacing = the image resolution) out to the largest whole
+/// number of pixels inside the image. `spokes` / `samples` > 0 override (the spacing is then the inscribed
+/// range / (samples - 1)). Throws std::invalid_argument when the resolution or the radar centre is unusable.
+CartesianReplayGeometry cartesian_replay_geometry(const RadarMeta& meta, int spokes = 0, int samples = 0);
+
+/// Samples a Cartesian head-up radar image into spokes, each sample taking the value of the nearest pixel (so
+/// that the client's nearest-sample conversion on the same grid, see SpokeStreamConfig::source_grid, gives the
+/// image back). Spoke a points at azimuth -2*pi*a/spokes (clockwise from the bow, as marine radars); sample b
+/// lies at range b * range_last_m / (samples - 1). Per-spoke times come from the frame's azimuth times where
+/// known, else they are derived from the publication time and the rotation period: a uniform clockwise sweep of
+/// one period (meta.rotation_period_s) ending at the stamp, the bow first -- the convention the stages use for an
+/// image without times (acquisition_time()); all at the stamp when the period is unknown.
+/// Throws std::invalid_argument on an empty image or bad sizes.
+std::vector<Spoke> image_to_spokes(const RadarFrame& frame, const CartesianReplayGeometry& geometry);
+/// Same, with range_last_m = the image's inscribed range.
 std::vector<Spoke> image_to_spokes(const RadarFrame& frame, int spokes, int samples);
 
-/// The stream configuration matching image_to_spokes() of frames with this metadata.
+/// The stream configuration matching image_to_spokes() of frames with this metadata: the source grid is the
+/// images' grid; the time source Sensor when the frames carry azimuth times, else Derived.
+SpokeStreamConfig stream_config_for_image(const RadarMeta& meta, const CartesianReplayGeometry& geometry,
+                                          bool spoke_times_known, const std::string& name = "cartesian replay");
+/// Same, with range_last_m = the inscribed range and spoke times known.
 SpokeStreamConfig stream_config_for_image(const RadarMeta& meta, int spokes, int samples,
                                           const std::string& name = "cartesian replay");
 

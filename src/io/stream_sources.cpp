@@ -719,6 +719,9 @@ void TcpSpokeSource::handle(Event& e) {
             assembler_.set_orientation(e.config.direction, e.config.azimuth_offset_rad);
             assembler_.set_rotation_period(e.config.rotation_period_s);
             assembler_.set_contour_rcs(e.config.contour_rcs);
+            // Times the producer made up are no acquisition times; a source grid makes the images of the source.
+            assembler_.set_spoke_times_measured(e.config.time_source != SpokeTimeSource::Derived);
+            assembler_.set_source_grid(e.config.source_grid);
             estimator_ = RotationPeriodEstimator(
                 e.config.spokes_per_revolution, 64,
                 e.config.rotation_period_s > 0 ? e.config.rotation_period_s : options_.nominal_rotation_period_s);

@@ -27,9 +27,15 @@ int PolarGeometry::spoke_of(double azimuth_rad) const {
 }
 
 ScanConverter::ScanConverter(const PolarGeometry& polar, int size_px, double resolution_m_per_px)
-    : polar_(polar), size_px_(size_px), resolution_(resolution_m_per_px) {
+    : ScanConverter(polar, CartesianGrid{size_px, resolution_m_per_px, (size_px - 1) / 2.0, (size_px - 1) / 2.0}) {}
+
+ScanConverter::ScanConverter(const PolarGeometry& polar, const CartesianGrid& grid, PolarInterpolation interpolation)
+    : polar_(polar), grid_(grid), interpolation_(interpolation) {
+    const int size_px = grid.size_px;
     if (polar.spokes <= 0 || polar.samples <= 1 || polar.range_step_m <= 0 || size_px <= 0 ||
-        resolution_m_per_px <= 0 || (polar.direction != 1 && polar.direction != -1))
+        !(grid.resolution_m_per_px > 0) || !std::isfinite(grid.resolution_m_per_px) ||
+        !std::isfinite(grid.center_x_px) || !std::isfinite(grid.center_y_px) ||
+        (polar.direction != 1 && polar.direction != -1))
         throw std::invalid_argument("ScanConverter: invalid polar or Cartesian geometry");
     const std::size_t n = static_cast<std::size_t>(size_px) * size_px;
     index_.assign(n, -1);
@@ -44,6 +50,7 @@ ScanConverter::ScanConverter(const PolarGeometry& polar, int size_px, double res
             const int spoke = polar.spoke_of(std::atan2(p.y(), p.x()));
             int bin = static_cast<int>(u);
             double frac = u - bin;
+            if (interpolation_ == PolarInterpolation::Nearest) frac = frac < 0.5 ? 0.0 : 1.0;
             if (bin >= polar.samples - 1) {
                 bin = polar.samples - 2;
                 frac = 1.0;
@@ -57,10 +64,10 @@ ScanConverter::ScanConverter(const PolarGeometry& polar, int size_px, double res
 
 RadarMeta ScanConverter::meta() const {
     RadarMeta m;
-    m.resolution_m_per_px = resolution_;
-    m.center_x_px = (size_px_ - 1) / 2.0;
-    m.center_y_px = (size_px_ - 1) / 2.0;
-    m.image_size_px = size_px_;
+    m.resolution_m_per_px = grid_.resolution_m_per_px;
+    m.center_x_px = grid_.center_x_px;
+    m.center_y_px = grid_.center_y_px;
+    m.image_size_px = grid_.size_px;
     m.spokes_per_revolution = polar_.spokes;
     return m;
 }
@@ -76,7 +83,7 @@ void ScanConverter::convert(const cv::Mat& polar, cv::Mat& cartesian) const {
         throw std::invalid_argument("ScanConverter: polar image does not match the geometry");
     cv::Mat contiguous = polar.isContinuous() ? polar : polar.clone();
     const std::uint8_t* src = contiguous.ptr<std::uint8_t>(0);
-    cartesian.create(size_px_, size_px_, CV_8UC1);
+    cartesian.create(grid_.size_px, grid_.size_px, CV_8UC1);
     std::uint8_t* dst = cartesian.ptr<std::uint8_t>(0);
     const std::size_t n = index_.size();
     for (std::size_t k = 0; k < n; ++k) {

@@ -27,12 +27,31 @@ struct PolarGeometry {
     bool operator==(const PolarGeometry&) const = default;
 };
 
+/// A head-up Cartesian grid: `size_px` square, radar at pixel (center_x_px, center_y_px), `resolution_m_per_px`.
+struct CartesianGrid {
+    int size_px = 0;
+    double resolution_m_per_px = 0.0;
+    double center_x_px = 0.0;
+    double center_y_px = 0.0;
+    bool operator==(const CartesianGrid&) const = default;
+};
+
+/// How a pixel takes its value from the polar samples around it.
+enum class PolarInterpolation {
+    LinearRange,  ///< nearest spoke, linear between the two samples of that spoke (radar data)
+    Nearest,      ///< nearest spoke, nearest sample: the exact inverse of nearest-pixel polar sampling of an image
+                  ///< on the same grid (a Cartesian image replayed as spokes)
+};
+
 /// Precomputed pixel -> (spoke, sample) map for one polar geometry and one Cartesian grid.
 class ScanConverter {
 public:
     /// The Cartesian grid is `size_px` square at `resolution_m_per_px`, radar at the image centre
     /// ((size-1)/2, (size-1)/2). Pixels beyond the polar range stay 0. Nearest spoke, linear in range.
     ScanConverter(const PolarGeometry& polar, int size_px, double resolution_m_per_px);
+    /// Any grid (radar anywhere in the image, e.g. at an integer pixel) and interpolation.
+    ScanConverter(const PolarGeometry& polar, const CartesianGrid& grid,
+                  PolarInterpolation interpolation = PolarInterpolation::LinearRange);
 
     /// `polar` is spokes x samples, CV_8UC1 (row = spoke). Returns a CV_8UC1 size x size image.
     cv::Mat convert(const cv::Mat& polar) const;
@@ -45,11 +64,13 @@ public:
     /// spoke, re-ordered counter-clockwise from the bow.
     AzimuthTimes azimuth_times(const std::vector<double>& spoke_time_s) const;
     const PolarGeometry& polar() const { return polar_; }
+    const CartesianGrid& grid() const { return grid_; }
+    PolarInterpolation interpolation() const { return interpolation_; }
 
 private:
     PolarGeometry polar_;
-    int size_px_;
-    double resolution_;
+    CartesianGrid grid_;
+    PolarInterpolation interpolation_;
     // Per pixel: index of the first polar sample (spoke * samples + bin) and the weight of bin + 1 (0..255);
     // pixels outside the polar coverage have index -1.
     std::vector<std::int32_t> index_;
