@@ -294,3 +294,80 @@ TEST_CASE("image_to_spokes and back: a Cartesian frame survives polar sampling a
     CHECK(c.range_last_m == doctest::Approx(200.0));
     CHECK(c.geometry().check().empty());
 }
+
+TEST_CASE("stream configuration: a source grid and derived times survive encoding") {
+    SpokeStreamConfig c = make_config();
+    c.time_source = SpokeTimeSource::Derived;
+    c.source_grid = CartesianGrid{1024, 2.71, 512.0, 512.0};
+    SpokeStreamDecoder d;
+    const auto bytes = encode_stream_config(c);
+    d.feed(bytes.data(), bytes.size());
+    const auto m = d.next();
+    REQUIRE(m);
+    CHECK(m->type == SpokeMessageType::StreamConfig);
+    CHECK(m->config == c);
+    CHECK(d.problems().empty());
+    // A grid whose centre lies outside the image is refused by the encoder.
+    c.source_grid->center_x_px = 2000.0;
+    CHECK_THROWS_AS(encode_stream_config(c), std::invalid_argument);
+}
+
+TEST_CASE("a replayed image without spoke times comes back on its own grid, pixel for pixel") {
+    // An image like the external sequences': 4-bit levels, radar at an integer pixel off the geometric centre.
+    const int size = 256;
+    RadarFrame f;
+    f.image = cv::Mat::zeros(size, size, CV_8UC1);
+    f.meta.image_size_px = size;
+    f.meta.resolution_m_per_px = 2.71;
+    f.meta.center_x_px = 128.0;
+    f.meta.center_y_px = 128.0;
+    f.meta.spokes_per_revolution = 1024;
+    f.meta.rotation_period_s = 2.5;
+    std::mt19937 rng(7);
+    std::uniform_int_distribution<int> pos(20, 230), len(2, 14), level(1, 15);
+    for (int i = 0; i < 150; ++i)
+        cv::rectangle(f.image, cv::Rect(pos(rng), pos(rng), len(rng), len(rng)), cv::Scalar(17 * level(rng)),
+                      cv::FILLED);
+    const CartesianReplayGeometry g = cartesian_replay_geometry(f.meta);
+    CHECK(g.spokes == 1024);
+    CHECK(g.samples == 128);  // inscribed radius 127 px: one sample per pixel of range
+    CHECK(g.range_last_m == doctest::Approx(127 * 2.71));
+    const SpokeStreamConfig c = stream_config_for_image(f.meta, g, false);
+    CHECK(c.time_source == SpokeTimeSource::Derived);
+    REQUIRE(c.source_grid);
+
+    // The client's side (TcpSpokeSource applies a configuration so).
+    RevolutionAssembler asmb;
+    asmb.set_rotation_period(c.rotation_period_s);
+    asmb.set_spoke_times_measured(c.time_source != SpokeTimeSource::Derived);
+    asmb.set_source_grid(c.source_grid);
+    std::vector<SourceFrame> out;
+    // Published every 1.0 s (overlapping, as the Ulsan data): the seam period must not become the rotation period.
+    for (int k = 0; k < 3; ++k) {
+        f.stamp_s = 100.0 + k;
+        for (const auto& s : image_to_spokes(f, g)) asmb.push(s, out);
+    }
+    asmb.finish(out);
+    REQUIRE(out.size() == 3);  // the last revolution is complete at the end of the stream: published
+    CHECK(asmb.counters().dropped.empty());
+    for (int k = 0; k < 3; ++k) CHECK(out[k].stamp_s == doctest::Approx(100.0 + k));
+    const RadarFrame back = decode_source_frame(std::move(out[2]));
+    CHECK(back.azimuth_times.empty());  // made-up times are not handed on as acquisition times
+    CHECK(back.meta.rotation_period_s == 2.5);
+    CHECK(back.meta.image_size_px == size);
+    CHECK(back.meta.center_x_px == 128.0);
+    CHECK(back.meta.center_y_px == 128.0);
+    CHECK(back.meta.resolution_m_per_px == 2.71);
+    CHECK(back.meta.inscribed_range_m() == doctest::Approx(f.meta.inscribed_range_m()));
+    cv::Mat mask = cv::Mat::zeros(size, size, CV_8UC1);
+    cv::circle(mask, {128, 128}, 126, cv::Scalar(255), cv::FILLED);
+    cv::Mat same = (back.image == f.image) & mask;
+    const double identical = static_cast<double>(cv::countNonZero(same)) / cv::countNonZero(mask);
+    MESSAGE("pixels identical after the round trip: " << identical);
+    CHECK(identical > 0.97);
+    // No blur: the levels stay the image's own.
+    cv::Mat off_levels = cv::Mat::zeros(size, size, CV_8UC1);
+    for (int r = 0; r < size; ++r)
+        for (int col = 0; col < size; ++col) off_levels.at<std::uint8_t>(r, col) = back.image.at<std::uint8_t>(r, col) % 17 != 0;
+    CHECK(cv::countNonZero(off_levels) == 0);
+}
