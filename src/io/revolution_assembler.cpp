@@ -111,6 +111,8 @@ void RevolutionAssembler::fill(const Spoke& spoke) {
 
 void RevolutionAssembler::start_revolution(const Spoke& spoke) {
     open_ = true;
+    cleared_in_revolution_ = 0;
+    geometry_changed_in_revolution_ = false;
     prev_rel_ = (spoke.angle_index - seam_ + geometry_->spokes_per_revolution) % geometry_->spokes_per_revolution;
     spokes_in_revolution_ = 0;
     revolution_start_s_ = spoke.time_s;
@@ -143,14 +145,31 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
         return;
     }
     if (!geometry_ || !(*geometry_ == g)) {
-        if (geometry_) {
-            ++counters_.other["geometry_change"];
-            restart("geometry_change");
+        const bool same_angles = geometry_ && geometry_->spokes_per_revolution == g.spokes_per_revolution &&
+                                 geometry_->direction == g.direction &&
+                                 geometry_->azimuth_offset_rad == g.azimuth_offset_rad;
+        if (geometry_) ++counters_.other["geometry_change"];
+        if (same_angles) {
+            // A range (or sample count) change, e.g. a radar's range step: the spokes of the new range continue
+            // the open revolution (its seam, timing and period stay), the spokes of the old range in it are
+            // cleared. At the seam it is published at the new scale if it still has the coverage, so a change
+            // loses at most the revolution in progress.
+            counters_.other["spokes_cleared_by_geometry_change"] += static_cast<std::uint64_t>(filled_count_);
+            cleared_in_revolution_ += filled_count_;
+            geometry_changed_in_revolution_ = open_;
+            const bool was_open = open_;
+            const std::uint64_t in_revolution = spokes_in_revolution_;
+            geometry_ = g;
+            reset_buffer();
+            open_ = was_open;
+            spokes_in_revolution_ = in_revolution;
+        } else {
+            if (geometry_) restart("geometry_change");
+            geometry_ = g;
+            reset_buffer();
+            last_seam_crossing_s_ = std::numeric_limits<double>::quiet_NaN();
+            next_publish_s_ = std::numeric_limits<double>::quiet_NaN();
         }
-        geometry_ = g;
-        reset_buffer();
-        last_seam_crossing_s_ = std::numeric_limits<double>::quiet_NaN();
-        next_publish_s_ = std::numeric_limits<double>::quiet_NaN();
     }
     const int n = geometry_->spokes_per_revolution;
     const int a = spoke.angle_index;
@@ -211,13 +230,14 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
         double newest = -std::numeric_limits<double>::infinity();
         for (int i = 0; i < n; ++i)
             if (filled_[i]) newest = std::max(newest, times_[i]);
-        counters_.other["missing_spokes"] += static_cast<std::uint64_t>(n - filled_count_);
+        counters_.other["missing_spokes"] +=
+            static_cast<std::uint64_t>(std::max(0, n - filled_count_ - cleared_in_revolution_));
         if (!std::isnan(last_seam_crossing_s_)) measured_period_s_ = spoke.time_s - last_seam_crossing_s_;
         last_seam_crossing_s_ = spoke.time_s;
         if (publish(out, newest))
             ++completed_;
         else
-            ++counters_.dropped["revolution_below_coverage"];
+            ++counters_.dropped[geometry_changed_in_revolution_ ? "geometry_change" : "revolution_below_coverage"];
         reset_buffer();
         start_revolution(spoke);
         fill(spoke);

@@ -94,6 +94,8 @@ private:
     int seam_ = 0;
     int prev_rel_ = 0;
     std::uint64_t spokes_in_revolution_ = 0;
+    int cleared_in_revolution_ = 0;                ///< old-range spokes cleared from the open revolution
+    bool geometry_changed_in_revolution_ = false;  ///< the open revolution saw a range change
     double revolution_start_s_ = 0.0;
     double last_time_s_ = 0.0;
     double last_seam_crossing_s_ = std::numeric_limits<double>::quiet_NaN();
