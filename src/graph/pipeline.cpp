@@ -108,6 +108,7 @@ struct PipelineState {
     // Ordered overlap stage.
     std::shared_ptr<const StageKit> kit;
     cv::Mat prev_image;
+    RadarMeta prev_meta;  ///< geometry of prev_image
     AzimuthTimes prev_times;
     bool has_prev = false;
 
@@ -199,7 +200,9 @@ void eliminate_overlap(PipelineState& st, FrameWork& w) {
     run_stage(w, Stage::Overlap, "overlap", [&] {
         w.kit = st.kit_for(w.frame.meta, arena_parallel_for());
         const OverlapConfig& cfg = w.kit->config.overlap;
-        if (cfg.enabled && st.has_prev) {
+        // After a geometry change (a radar's range step: another scale) the previous image is no reference:
+        // its pixels are not this image's, so nothing is compared and the frame counts as wholly refreshed.
+        if (cfg.enabled && st.has_prev && same_geometry(st.prev_meta, w.frame.meta)) {
             if (!w.frame.azimuth_times.empty() && !st.prev_times.empty())
                 w.stale = stale_from_times(st.prev_times, w.frame.azimuth_times, cfg.sectors);
             else
@@ -211,6 +214,7 @@ void eliminate_overlap(PipelineState& st, FrameWork& w) {
         // reference, the last release could come from this stage on another thread, ordered only by OpenCV's
         // reference count, which ThreadSanitizer cannot see in the uninstrumented libopencv_core.
         w.frame.image.copyTo(st.prev_image);
+        st.prev_meta = w.frame.meta;
         st.prev_times = w.frame.azimuth_times;
         st.has_prev = true;
     });
