@@ -163,6 +163,7 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
             reset_buffer();
             open_ = was_open;
             spokes_in_revolution_ = in_revolution;
+            revolution_start_s_ = spoke.time_s;  // what remains of the revolution begins here
         } else {
             if (geometry_) restart("geometry_change");
             geometry_ = g;
@@ -275,9 +276,11 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
 
 void RevolutionAssembler::finish(std::vector<SourceFrame>& out) {
     if (options_.mode == AssemblyMode::Revolution) {
-        // A revolution whose every angle arrived is complete although the seam was not crossed again (a
-        // recording ends after its last spoke): it is published; anything less is dropped.
-        if (open_ && geometry_ && filled_count_ == geometry_->spokes_per_revolution) {
+        // A revolution whose sweep reached the seam again (its last angle within 1/64 of a revolution of it)
+        // is complete although no spoke crossed the seam (a recording ends after its last spoke): published
+        // if it has the coverage; a revolution cut off earlier is dropped.
+        const int n = geometry_ ? geometry_->spokes_per_revolution : 0;
+        if (open_ && geometry_ && prev_rel_ >= n - 1 - n / 64 && filled_count_ >= options_.min_coverage * n) {
             double newest = -std::numeric_limits<double>::infinity();
             for (int i = 0; i < geometry_->spokes_per_revolution; ++i) newest = std::max(newest, times_[i]);
             if (publish(out, newest)) ++completed_;
