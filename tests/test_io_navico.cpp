@@ -377,14 +377,16 @@ TEST_CASE("revolution assembler: complete revolutions, drops, duplicates, out of
     CHECK(b.counters().other.count("missing_spokes") == 1);
     CHECK(b.counters().other.at("missing_spokes") == 0);
 
-    // Range change restarts; a stalled antenna times out; sparse revolutions are not published.
+    // Range change; a stalled antenna times out; sparse revolutions are not published.
     RevolutionAssembler g(o);
     out.clear();
     for (int i = 0; i < n / 2; ++i) g.push(make_spoke(i, n, i * 0.01), out);
     for (int i = 0; i < n + 1; ++i) g.push(make_spoke(i % n, n, 10 + i * 0.01, 64, 200.0), out);
     REQUIRE(out.size() == 1);
     CHECK(out[0].meta.resolution_m_per_px == doctest::Approx(200.0 / 64));
-    CHECK(g.counters().dropped.at("geometry_change") == 1);
+    // (the range change continues the open revolution at the new scale: nothing is dropped)
+    CHECK(g.counters().other.at("geometry_change") == 1);
+    CHECK(g.counters().dropped.count("geometry_change") == 0);
     for (int i = 0; i < 3 * n; ++i) g.push(make_spoke(5, n, 20 + i * 0.01, 64, 200.0), out);
     CHECK(g.counters().dropped.at("revolution_timeout") >= 1);
     CHECK(out.size() == 1);
