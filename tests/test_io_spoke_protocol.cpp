@@ -371,3 +371,38 @@ TEST_CASE("a replayed image without spoke times comes back on its own grid, pixe
         for (int col = 0; col < size; ++col) off_levels.at<std::uint8_t>(r, col) = back.image.at<std::uint8_t>(r, col) % 17 != 0;
     CHECK(cv::countNonZero(off_levels) == 0);
 }
+
+TEST_CASE("a replayed image without spoke times and without a rotation period: stamped by publication") {
+    RadarFrame f;
+    const int size = 64;
+    f.image = cv::Mat::zeros(size, size, CV_8UC1);
+    cv::circle(f.image, {20, 30}, 4, cv::Scalar(255), cv::FILLED);
+    f.meta.image_size_px = size;
+    f.meta.resolution_m_per_px = 1.5;
+    f.meta.center_x_px = f.meta.center_y_px = 32.0;  // period unknown: rotation_period_s = 0
+    const CartesianReplayGeometry g = cartesian_replay_geometry(f.meta);
+    CHECK(g.spokes == 2048);  // unknown spokes per revolution
+    const SpokeStreamConfig c = stream_config_for_image(f.meta, g, false);
+    CHECK(c.rotation_period_s == 0.0);
+    RevolutionAssembler asmb;
+    asmb.set_rotation_period(c.rotation_period_s);
+    asmb.set_spoke_times_measured(false);
+    asmb.set_source_grid(c.source_grid);
+    std::vector<SourceFrame> out;
+    for (int k = 0; k < 4; ++k) {
+        f.stamp_s = 10.0 + 3.0 * k;
+        const auto spokes = image_to_spokes(f, g);
+        CHECK(spokes.front().time_s == f.stamp_s);  // every spoke at the stamp
+        CHECK(spokes.back().time_s == f.stamp_s);
+        for (const auto& s : spokes) asmb.push(s, out);
+    }
+    asmb.finish(out);
+    REQUIRE(out.size() == 4);
+    for (int k = 0; k < 4; ++k) {
+        CHECK(out[k].stamp_s == 10.0 + 3.0 * k);
+        const RadarFrame back = decode_source_frame(SourceFrame(out[k]));
+        CHECK(back.meta.rotation_period_s == 0.0);  // not measured from the publication interval
+        CHECK(back.azimuth_times.empty());
+        CHECK(back.image.at<std::uint8_t>(30, 20) == 255);
+    }
+}
