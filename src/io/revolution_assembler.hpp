@@ -5,6 +5,8 @@
 //  - Period: one frame every `publish_period_s` of spoke time holding the newest spoke of every angle; sectors
 //    not refreshed since the previous frame keep their old spoke and old time (so overlap elimination sees them).
 // The polar buffer is scan-converted to a head-up Cartesian image with lodestar::ScanConverter.
+// A range change (same angle layout) continues the open revolution at the new scale, its old-range spokes
+// cleared; a change of the angle layout restarts assembly (docs/spoke-protocol.md, "Geometry changes").
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -64,9 +66,10 @@ public:
 
     /// Published frames (`frames_read`), frames never published in `dropped` (reason -> count:
     /// revolution_below_coverage, revolution_timeout, revolution_incomplete_at_end, geometry_change, the reason
-    /// given to restart(), period_frame_below_coverage) and spoke-level events in `other`:
-    /// duplicate_spoke, out_of_order_spoke, late_spoke, repeated_angle, missing_spokes, geometry_change,
-    /// bad_spoke, spokes_received.
+    /// given to restart(), period_frame_below_coverage; geometry_change also for a revolution left below coverage
+    /// by a range change) and spoke-level events in `other`: duplicate_spoke, out_of_order_spoke, late_spoke,
+    /// repeated_angle, missing_spokes, geometry_change, spokes_cleared_by_geometry_change, bad_spoke,
+    /// spokes_received.
     const SourceCounters& counters() const { return counters_; }
     std::uint64_t revolutions_completed() const { return completed_; }
     /// Rotation period measured from successive seam crossings (0 until two).
