@@ -5,6 +5,8 @@
 //  - Period: one frame every `publish_period_s` of spoke time holding the newest spoke of every angle; sectors
 //    not refreshed since the previous frame keep their old spoke and old time (so overlap elimination sees them).
 // The polar buffer is scan-converted to a head-up Cartesian image with lodestar::ScanConverter.
+// A range change (same angle layout) continues the open revolution at the new scale, its old-range spokes
+// cleared; a change of the angle layout restarts assembly (docs/spoke-protocol.md, "Geometry changes").
 #include <cstdint>
 #include <memory>
 #include <optional>
@@ -32,6 +34,12 @@ struct AssemblerOptions {
     int direction = -1;               ///< angle index direction of the stream (-1 clockwise, marine)
     double azimuth_offset_rad = 0.0;  ///< azimuth of angle index 0, counter-clockwise from the bow
     double rotation_period_s = 0.0;   ///< known rotation period for the metadata; 0 = measured from the seam
+    /// False when the spoke times were made up by the producer (SpokeTimeSource::Derived): frames then carry no
+    /// azimuth times and the rotation period is only the one given (0 = unknown), never measured from the seam.
+    bool spoke_times_measured = true;
+    /// Set: images on this grid with nearest-sample conversion (spokes sampled from Cartesian images on it);
+    /// else `image_size_px` square, radar at the centre, `resolution_m_per_px`, linear in range.
+    std::optional<CartesianGrid> source_grid;
     std::string origin = "spokes";    ///< prefix of SourceFrame::origin
 };
 
@@ -50,14 +58,18 @@ public:
     /// Sets the known rotation period reported in the metadata (0: measured).
     void set_rotation_period(double period_s) { options_.rotation_period_s = period_s; }
     void set_contour_rcs(ContourRcs rcs) { options_.contour_rcs = rcs; }
+    void set_spoke_times_measured(bool measured) { options_.spoke_times_measured = measured; }
+    /// Sets the Cartesian grid of the frames from now on (the open revolution is kept: only its image changes).
+    void set_source_grid(const std::optional<CartesianGrid>& grid);
     /// Drops the open revolution (e.g. after a reconnect), counted with `reason`.
     void restart(const std::string& reason);
 
     /// Published frames (`frames_read`), frames never published in `dropped` (reason -> count:
     /// revolution_below_coverage, revolution_timeout, revolution_incomplete_at_end, geometry_change, the reason
-    /// given to restart(), period_frame_below_coverage) and spoke-level events in `other`:
-    /// duplicate_spoke, out_of_order_spoke, late_spoke, repeated_angle, missing_spokes, geometry_change,
-    /// bad_spoke, spokes_received.
+    /// given to restart(), period_frame_below_coverage; geometry_change also for a revolution left below coverage
+    /// by a range change) and spoke-level events in `other`: duplicate_spoke, out_of_order_spoke, late_spoke,
+    /// repeated_angle, missing_spokes, geometry_change, spokes_cleared_by_geometry_change, bad_spoke,
+    /// spokes_received.
     const SourceCounters& counters() const { return counters_; }
     std::uint64_t revolutions_completed() const { return completed_; }
     /// Rotation period measured from successive seam crossings (0 until two).
@@ -85,6 +97,8 @@ private:
     int seam_ = 0;
     int prev_rel_ = 0;
     std::uint64_t spokes_in_revolution_ = 0;
+    int cleared_in_revolution_ = 0;                ///< old-range spokes cleared from the open revolution
+    bool geometry_changed_in_revolution_ = false;  ///< the open revolution saw a range change
     double revolution_start_s_ = 0.0;
     double last_time_s_ = 0.0;
     double last_seam_crossing_s_ = std::numeric_limits<double>::quiet_NaN();
