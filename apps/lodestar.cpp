@@ -177,8 +177,10 @@ int cmd_run(const std::string& input, const fs::path& output, const ConfigFlags&
         const std::optional<io::SourceKind> kind = io::match_source_kind(input);
         if (kind && !kind->preset.empty()) implied = kind->preset;
         request.preset_reason = fmt::format("input kind '{}'", kind ? kind->name : std::string("unknown"));
-        std::fprintf(stderr, "lodestar: %s input: preset '%s' (choose another with --preset)\n",
-                     kind ? kind->name.c_str() : "unknown", implied.c_str());
+        // On standard output with the results (standard error keeps to progress, warnings and errors).
+        std::printf("lodestar: %s input: preset '%s' (choose another with --preset)\n",
+                    kind ? kind->name.c_str() : "unknown", implied.c_str());
+        std::fflush(stdout);
     }
     request.config = flags.build(implied);
     meta.apply(request.source_options);
