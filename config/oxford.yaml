@@ -6,7 +6,7 @@ descriptor:
   min_range_m: 0
   max_range_m: 0
   range_step_m: 0
-  min_confidence: 1.3
+  min_confidence: 2
   max_rotation_deg: 45
 features:
   mode: kstrongest

@@ -23,6 +23,10 @@ Config preset_config(const std::string& name) {
         c.features.kstrongest_z_min = 60;
         c.overlap.enabled = false;
         c.descriptor.enabled = true;
+        // Dense FMCW speckle over 400 azimuths: the LodeStar correlation of consecutive Oxford scans is flat
+        // (peak-to-side-lobe 1.09-1.54 on the sample), and a theta_L trusted at 1.3 was off by 0.8 deg, beyond
+        // what the registration recovers at 165 m range; only a clear peak (>= 2) seeds the rotation.
+        c.descriptor.min_confidence = 2.0;
         c.surface.intensity_offset = 60;
         c.registration.cost = CostType::PointToPoint;
         c.registration.submap_keyframes = 4;
