@@ -38,6 +38,7 @@ find_package(CLI11 CONFIG REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
+find_package(ZLIB REQUIRED)
 find_package(MPI COMPONENTS C)
 find_package(PCL REQUIRED COMPONENTS common io filters)
 
@@ -81,7 +82,7 @@ lodestar_layer(lodestar_sim ${LODESTAR_SIM_SOURCES})
 lodestar_link(lodestar_sim lodestar_model lodestar_stages)
 
 lodestar_layer(lodestar_io ${LODESTAR_IO_SOURCES})
-lodestar_link(lodestar_io lodestar_model lodestar_stages yaml-cpp nlohmann_json::nlohmann_json PkgConfig::PCAP ${PCL_LIBRARIES}
+lodestar_link(lodestar_io lodestar_model lodestar_stages yaml-cpp nlohmann_json::nlohmann_json PkgConfig::PCAP ZLIB::ZLIB ${PCL_LIBRARIES}
   Threads::Threads)
 if(LODESTAR_IO_SOURCES)
   target_include_directories(lodestar_io SYSTEM PRIVATE ${PCL_INCLUDE_DIRS})
