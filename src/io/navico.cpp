@@ -7,12 +7,17 @@
 #include <charconv>
 #include <cmath>
 #include <numbers>
+#include <stdexcept>
 
 namespace lodestar::io {
 
 namespace {
 std::uint16_t le16(const std::uint8_t* p) {
     return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+}
+void put_le16(std::uint8_t* p, std::uint16_t v) {
+    p[0] = static_cast<std::uint8_t>(v);
+    p[1] = static_cast<std::uint8_t>(v >> 8);
 }
 constexpr double kMaxPlausibleRangeM = 250000.0;
 }  // namespace
@@ -81,6 +86,8 @@ NavicoFrame decode_navico_frame(const std::uint8_t* data, std::size_t size, Navi
         double range_m = 0.0;
         if (m == NavicoModel::Br24) {
             const std::uint32_t raw24 = h[12] | (h[13] << 8) | (h[14] << 16);
+            line.br24 = true;
+            line.br24_range_raw = raw24;
             range_m = raw24 * 10.0 / std::numbers::sqrt2;
         } else {
             line.large_range_raw = le16(h + 6);
@@ -110,6 +117,60 @@ NavicoFrame decode_navico_frame(const std::uint8_t* data, std::size_t size, Navi
         frame.lines.push_back(std::move(line));
     }
     return frame;
+}
+
+std::vector<std::uint8_t> encode_navico_frame(const std::vector<NavicoLine>& lines) {
+    if (lines.size() > static_cast<std::size_t>(kNavicoMaxLines))
+        throw std::invalid_argument(fmt::format("navico encoder: {} lines, at most {}", lines.size(), kNavicoMaxLines));
+    constexpr std::size_t line_bytes = kNavicoLineHeaderBytes + kNavicoLineDataBytes;
+    std::vector<std::uint8_t> out(kNavicoFrameHeaderBytes + lines.size() * line_bytes, 0);
+    out[0] = 0x01;
+    out[5] = static_cast<std::uint8_t>(lines.size());
+    put_le16(out.data() + 6, kNavicoLineDataBytes);
+    for (std::size_t i = 0; i < lines.size(); ++i) {
+        const NavicoLine& line = lines[i];
+        if (line.angle_raw < 0 || line.angle_raw >= 4096)
+            throw std::invalid_argument(fmt::format("navico encoder: angle {} outside 0..4095", line.angle_raw));
+        if (line.spoke.samples.size() != static_cast<std::size_t>(kNavicoSamplesPerSpoke))
+            throw std::invalid_argument(fmt::format("navico encoder: {} samples, a line holds {}",
+                                                    line.spoke.samples.size(), kNavicoSamplesPerSpoke));
+        std::uint8_t* h = out.data() + kNavicoFrameHeaderBytes + i * line_bytes;
+        h[0] = kNavicoLineHeaderBytes;
+        h[1] = static_cast<std::uint8_t>(line.status);
+        put_le16(h + 2, static_cast<std::uint16_t>(line.scan_number));
+        put_le16(h + kNavicoLineAngleOffset, static_cast<std::uint16_t>(line.angle_raw));
+        put_le16(h + kNavicoLineHeadingOffset, line.heading_raw);
+        if (line.br24) {
+            h[4] = 0x00, h[5] = 0x44, h[6] = 0x0d, h[7] = 0x0e;
+            h[12] = static_cast<std::uint8_t>(line.br24_range_raw);
+            h[13] = static_cast<std::uint8_t>(line.br24_range_raw >> 8);
+            h[14] = static_cast<std::uint8_t>(line.br24_range_raw >> 16);
+        } else {
+            put_le16(h + kNavicoLineLargeRangeOffset, line.large_range_raw);
+            put_le16(h + kNavicoLineSmallRangeOffset, line.small_range_raw);
+        }
+        std::uint8_t* d = h + kNavicoLineHeaderBytes;
+        const auto& s = line.spoke.samples;
+        auto nibble = [](std::uint8_t v) { return static_cast<std::uint8_t>(std::min(15, (v + 8) / 17)); };
+        for (int b = 0; b < kNavicoLineDataBytes; ++b)
+            d[b] = static_cast<std::uint8_t>(nibble(s[2 * b]) | (nibble(s[2 * b + 1]) << 4));
+    }
+    return out;
+}
+
+std::optional<std::pair<std::uint16_t, std::uint16_t>> encode_navico_range(double range_m, NavicoModel model) {
+    if (!(range_m > 0.0) || model == NavicoModel::Br24) return std::nullopt;
+    const long quarter_metres = std::lround(range_m * 4.0);
+    if (quarter_metres >= 1 && quarter_metres <= 65535) return std::pair<std::uint16_t, std::uint16_t>(
+        0x80, static_cast<std::uint16_t>(quarter_metres));
+    if (model == NavicoModel::Gen4) {
+        const long large = std::lround(range_m / 64.0);
+        if (large < 1 || large > 65535 || large == 0x80) return std::nullopt;
+        return std::pair<std::uint16_t, std::uint16_t>(static_cast<std::uint16_t>(large), 0);
+    }
+    const long metres = std::lround(range_m);
+    if (metres < 1 || metres > 65535 || metres == 0x80) return std::nullopt;
+    return std::pair<std::uint16_t, std::uint16_t>(static_cast<std::uint16_t>(metres), 512);
 }
 
 std::string Ipv4Endpoint::to_string() const {

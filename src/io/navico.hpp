@@ -44,7 +44,15 @@ struct NavicoLine {
     std::uint16_t heading_raw = 0;
     std::uint16_t large_range_raw = 0;
     std::uint16_t small_range_raw = 0;
+    bool br24 = false;                 ///< the line carries the BR24 mark (range in br24_range_raw)
+    std::uint32_t br24_range_raw = 0;  ///< BR24: 24-bit range field
 };
+
+/// Byte offsets of the fields in a line header (see the layout above).
+inline constexpr int kNavicoLineLargeRangeOffset = 6;
+inline constexpr int kNavicoLineAngleOffset = 8;
+inline constexpr int kNavicoLineHeadingOffset = 10;
+inline constexpr int kNavicoLineSmallRangeOffset = 12;
 
 /// Result of decoding one datagram.
 struct NavicoFrame {
@@ -57,6 +65,20 @@ struct NavicoFrame {
 /// problem; a line with a bad header or an impossible range is skipped and counted. Only as many lines as fit
 /// in the datagram (and at most kNavicoMaxLines) are read.
 NavicoFrame decode_navico_frame(const std::uint8_t* data, std::size_t size, NavicoModel model = NavicoModel::Auto);
+
+/// Encodes lines into one Navico spoke frame, the inverse of decode_navico_frame: frame header
+/// `01 00 00 00 00 <count> 00 02`, per line the header fields of NavicoLine (status, scan number, angle, heading,
+/// range fields; the BR24 mark and 24-bit range when `br24`) and the samples as nibbles, low nibble first (an
+/// 8-bit sample v becomes round(v / 17), so expanded samples round-trip exactly). Spokes need exactly
+/// kNavicoSamplesPerSpoke samples. Throws std::invalid_argument on more than kNavicoMaxLines lines, an angle
+/// outside 0..4095 or a wrong sample count.
+std::vector<std::uint8_t> encode_navico_frame(const std::vector<NavicoLine>& lines);
+
+/// 3G/4G/HALO range fields (large, small) that decode to `range_m` (metres, range of the last sample) under
+/// `model` (Auto: HALO), as exactly as the format allows: large 0x80 with small = 4 * range below 16,384 m,
+/// above it HALO large = range, small 512 (1 m steps), 4G large = range / 64 (64 m steps). Nothing when the range
+/// is not positive or too large for the format; not for BR24.
+std::optional<std::pair<std::uint16_t, std::uint16_t>> encode_navico_range(double range_m, NavicoModel model);
 
 /// 4 -> 8 bit expansion of a sample nibble (x17: 0 -> 0, 15 -> 255).
 inline std::uint8_t expand_navico_nibble(unsigned nibble) {
