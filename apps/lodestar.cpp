@@ -14,6 +14,7 @@
 #include "graph/replay_job.hpp"
 #include "graph/simulate_job.hpp"
 #include "io/config_io.hpp"
+#include "io/navico_tools.hpp"
 #include "io/plot.hpp"
 #include "io/trajectory_io.hpp"
 #include "sim/simulator.hpp"
@@ -290,6 +291,52 @@ int cmd_eval(const std::string& estimate_path, const std::string& estimate_times
     return 0;
 }
 
+int cmd_navico_rewrite(const std::string& input, const std::string& output, const std::string& profile,
+                       double period_s, double start_s, const std::string& range_steps, int revolutions_per_step,
+                       const std::string& ground_truth, const std::string& model) {
+    io::NavicoRewriteOptions options;
+    try {
+        if (!profile.empty()) {
+            options.yaw = io::parse_yaw_profile(profile, period_s);
+            if (start_s >= 0) options.yaw->start_s = start_s;
+        }
+        if (!range_steps.empty()) options.range_steps_m = io::parse_range_list(range_steps);
+    } catch (const std::invalid_argument& e) {
+        throw UsageError(e.what());
+    }
+    if (!options.yaw && options.range_steps_m.empty()) throw UsageError("navico-yaw needs --profile and/or --range-steps");
+    const auto m = io::parse_navico_model(model);
+    if (!m) throw UsageError(fmt::format("--model: unknown Navico model '{}' (auto, br24, 3g, 4g, halo)", model));
+    options.model = *m;
+    options.revolutions_per_step = revolutions_per_step;
+    if (options.yaw) {
+        options.ground_truth_path = ground_truth;
+        if (options.ground_truth_path.empty()) {
+            fs::path p = output;
+            p.replace_extension(".tum");
+            options.ground_truth_path = p.string();
+        }
+    }
+    const io::NavicoRewriteReport r = io::rewrite_navico_capture(input, output, options);
+    std::printf("navico-yaw: %llu datagrams written to %s, %llu spoke frames (%llu spokes, %llu revolutions, "
+                "period %.3f s) from %s\n",
+                static_cast<unsigned long long>(r.datagrams), output.c_str(),
+                static_cast<unsigned long long>(r.navico_frames), static_cast<unsigned long long>(r.spokes),
+                static_cast<unsigned long long>(r.revolutions), r.rotation_period_s,
+                r.data_group ? r.data_group->to_string().c_str() : "?");
+    if (options.yaw)
+        std::printf("  yaw: %s, at most %.2f deg; %llu headings adjusted; ground truth (%llu poses) in %s\n",
+                    options.yaw->describe().c_str(), rad_to_deg(r.max_abs_yaw_rad),
+                    static_cast<unsigned long long>(r.headings_adjusted),
+                    static_cast<unsigned long long>(r.ground_truth_poses), options.ground_truth_path.c_str());
+    if (!options.range_steps_m.empty())
+        std::printf("  ranges: %zu steps, %d revolutions each; %llu spokes rewritten\n", options.range_steps_m.size(),
+                    options.revolutions_per_step, static_cast<unsigned long long>(r.ranges_rewritten));
+    for (const auto& [reason, count] : r.problems)
+        std::printf("  input problem: %s x %llu\n", reason.c_str(), static_cast<unsigned long long>(count));
+    return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -362,6 +409,22 @@ int main(int argc, char** argv) {
     replay->add_option("--spokes", rp_spokes, "spokes per revolution (0 = the source's, else 2048)");
     replay->add_option("--samples", rp_samples, "samples per spoke (0 = the image's radius in pixels)");
 
+    // navico-yaw
+    auto* navico_yaw = app.add_subcommand(
+        "navico-yaw", "rewrite a Navico capture as if the boat turned (yaw profile) and/or its range stepped");
+    std::string ny_input, ny_output, ny_profile, ny_ranges, ny_truth, ny_model = "auto";
+    double ny_period = 0.0, ny_start = -1.0;
+    int ny_revs = 2;
+    navico_yaw->add_option("--input", ny_input, "Navico capture (.pcap, .pcapng, optionally .gz)")->required();
+    navico_yaw->add_option("--output", ny_output, "pcap to write")->required();
+    navico_yaw->add_option("--profile", ny_profile, "constant:DEG_PER_S | turn:DEG | zigzag:DEG");
+    navico_yaw->add_option("--period", ny_period, "turn: duration, zigzag: period, s (default 20)");
+    navico_yaw->add_option("--start", ny_start, "turn: start, s from the first spoke (default 5)");
+    navico_yaw->add_option("--range-steps", ny_ranges, "ranges to step through, metres: R1,R2,...");
+    navico_yaw->add_option("--revolutions-per-step", ny_revs, "revolutions at each range")->capture_default_str();
+    navico_yaw->add_option("--ground-truth", ny_truth, "TUM of the applied yaw (default: OUTPUT with .tum)");
+    navico_yaw->add_option("--model", ny_model, "range formula: auto | br24 | 3g | 4g | halo")->capture_default_str();
+
     try {
         app.parse(argc, argv);
     } catch (const CLI::CallForHelp& e) {
@@ -410,6 +473,9 @@ int main(int argc, char** argv) {
                         static_cast<unsigned long long>(r.spokes_sent), static_cast<unsigned long long>(r.clients));
             return 0;
         }
+        if (*navico_yaw)
+            return cmd_navico_rewrite(ny_input, ny_output, ny_profile, ny_period, ny_start, ny_ranges, ny_revs, ny_truth,
+                                      ny_model);
         if (*demo) return cmd_demo(demo_output, demo_scenario, demo_frames, demo_threads);
         if (*evaluate) return cmd_eval(ev_est, ev_est_times, ev_gt, ev_gt_times, ev_json, ev_plot, ev_align, ev_max_dt);
     } catch (const UsageError& e) {
