@@ -2,9 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <stdexcept>
 
 #include "stages/surface_points.hpp"
@@ -51,9 +53,97 @@ BodyVelocity Odometry::compensation_velocity(const Prior& prior) const {
     return v;
 }
 
-/// Whether two velocities de-skew a sweep differently enough to matter (0.2 m/s, 0.2 deg/s).
+/// Whether two velocities de-skew a sweep differently enough to matter (0.2 m/s, 0.05 deg/s: over a 2.5 s
+/// revolution a yaw-rate error e biases the yaw at the stamp by about e * 1.25 s).
 static bool velocities_differ(const BodyVelocity& a, const BodyVelocity& b) {
-    return std::hypot(a.vx - b.vx, a.vy - b.vy) > 0.2 || std::abs(rad_to_deg(a.yaw_rate - b.yaw_rate)) > 0.2;
+    return std::hypot(a.vx - b.vx, a.vy - b.vy) > 0.2 || std::abs(rad_to_deg(a.yaw_rate - b.yaw_rate)) > 0.05;
+}
+
+/// Yaw change of the first motion (deg) above which, when the boat moved less than kFirstKeyframeDeskewMaxMoveM
+/// (turning in place), the first keyframe is de-skewed before the first motion is registered again (first_motion).
+/// Otherwise its skew is mostly the translation's, which refine_compensation and compensate_first_keyframe
+/// handle (measured on the synthetic sweeps of test_stages_odometry, where the turning path was worse at 8 m/s).
+constexpr double kFirstKeyframeDeskewMinDeg = 1.0;
+constexpr double kFirstKeyframeDeskewMaxMoveM = 1.0;
+
+/// Yaw rate (deg/s) above which a frame's own sweep is split to measure its rate (within_sweep_yaw_rate).
+constexpr double kSweepRateMinDegS = 0.5;
+
+/// Mean of (stamp - acquisition time) over the surface points' azimuths; NaN when no time is known.
+static double mean_acquisition_age(const OdometryInput& in, const std::vector<SurfacePoint>& surface) {
+    double sum = 0.0;
+    std::size_t count = 0;
+    for (const SurfacePoint& p : surface) {
+        double azimuth = std::atan2(p.mean.y(), p.mean.x());
+        if (azimuth < 0.0) azimuth += 2.0 * std::numbers::pi;
+        const std::optional<double> t = acquisition_time(azimuth, in.azimuth_times, in.meta, in.stamp_s);
+        if (!t || !std::isfinite(*t)) continue;
+        sum += in.stamp_s - *t;
+        ++count;
+    }
+    return count > 0 ? sum / static_cast<double>(count) : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::optional<double> Odometry::within_sweep_yaw_rate(const OdometryInput& in, const BodyVelocity& used,
+                                                      const FrameFit& f) const {
+    // Split the de-skewed surface points at the median acquisition age into the earlier and the later half of
+    // the sweep and register each alone from the solution. De-skewed with rate v, a half of mean age a registers
+    // at yaw y - (w - v) a (w the true rate), so the two halves give w - v = (yaw_late - yaw_early) / (a_early -
+    // a_late).
+    std::vector<std::pair<double, std::size_t>> ages;
+    ages.reserve(f.surface.size());
+    for (std::size_t i = 0; i < f.surface.size(); ++i) {
+        double azimuth = std::atan2(f.surface[i].mean.y(), f.surface[i].mean.x());
+        if (azimuth < 0.0) azimuth += 2.0 * std::numbers::pi;
+        const std::optional<double> t = acquisition_time(azimuth, in.azimuth_times, in.meta, in.stamp_s);
+        if (t && std::isfinite(*t)) ages.emplace_back(in.stamp_s - *t, i);
+    }
+    if (ages.size() < 2u * static_cast<std::size_t>(config_.registration.min_correspondences)) return std::nullopt;
+    std::sort(ages.begin(), ages.end());
+    const std::size_t half = ages.size() / 2;
+    std::vector<SurfacePoint> late, early;
+    double age_late = 0.0, age_early = 0.0;
+    for (std::size_t j = 0; j < ages.size(); ++j) {
+        (j < half ? late : early).push_back(f.surface[ages[j].second]);
+        (j < half ? age_late : age_early) += ages[j].first;
+    }
+    age_late /= static_cast<double>(late.size());
+    age_early /= static_cast<double>(early.size());
+    if (!(age_early - age_late > 0.1)) return std::nullopt;
+    ++registrations_;
+    const RegistrationResult r_late =
+        register_scan(late, submap_, f.registration.T_world_body, config_.registration, 0.0, true, parallel_);
+    ++registrations_;
+    const RegistrationResult r_early =
+        register_scan(early, submap_, f.registration.T_world_body, config_.registration, 0.0, true, parallel_);
+    if (!r_late.success || !r_early.success) return std::nullopt;
+    return used.yaw_rate + wrap_angle(r_late.T_world_body.yaw - r_early.T_world_body.yaw) / (age_early - age_late);
+}
+
+Odometry::MidSweepYaw Odometry::mid_sweep_yaw(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
+                                              const BodyVelocity& used, const Pose2& T_world_body) const {
+    const double age = mean_acquisition_age(in, surface);
+    if (!std::isfinite(age) || yaw_history_.empty()) return {};
+    const double unwrapped = yaw_history_.back().second + wrap_angle(T_world_body.yaw - last_pose_.yaw);
+    return {in.stamp_s - age, unwrapped - used.yaw_rate * age, true};
+}
+
+std::optional<double> Odometry::sweep_yaw_rate(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
+                                               const BodyVelocity& used, const Pose2& T_world_body) const {
+    if (mid_history_.empty()) return std::nullopt;
+    const MidSweepYaw now = mid_sweep_yaw(in, surface, used, T_world_body);
+    if (!now.valid) return std::nullopt;
+    const auto& [t1, y1] = mid_history_.back();
+    if (!(now.t_s - t1 > 0.0)) return std::nullopt;
+    const double secant = (now.yaw - y1) / (now.t_s - t1);
+    if (mid_history_.size() < 2) return secant;
+    // The derivative at now.t_s of the parabola through the last three mid-sweep yaws: a constant-rate sweep
+    // de-skewed with the mean rate over it.
+    const auto& [t0, y0] = mid_history_[mid_history_.size() - 2];
+    if (!(t1 - t0 > 0.0)) return secant;
+    const double previous_secant = (y1 - y0) / (t1 - t0);
+    const double curvature = (secant - previous_secant) / (now.t_s - t0);  // = y''/2
+    return secant + curvature * (now.t_s - t1);
 }
 
 Odometry::FrameFit Odometry::fit(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
@@ -74,7 +164,18 @@ void Odometry::refine_compensation(const OdometryInput& in, const std::vector<Su
     // The sweep was de-skewed with the predicted velocity; when the registered motion says otherwise, de-skew
     // once more with the registered velocity and refine from the solution.
     if (!f.registration.success) return;
-    const BodyVelocity measured = velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s);
+    BodyVelocity measured = velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s);
+    // The yaw rate over the sweep from the mid-sweep yaws (see sweep_yaw_rate), where there is a history: the
+    // registered motion since the previous stamp carries the previous frame's de-skew error with the opposite
+    // sign, and re-de-skewing with it makes the yaw error alternate from frame to frame.
+    // Full revolutions only: a partial scan's LodeStar span handling has its own yaw model.
+    const bool full = in.refreshed_fraction >= 1.0;
+    const std::optional<double> history_rate =
+        full ? sweep_yaw_rate(in, f.surface, used, f.registration.T_world_body) : std::nullopt;
+    if (history_rate) measured.yaw_rate = *history_rate;
+    // While turning, the rate within this very sweep (a turn starting or ending is not in the history).
+    if (full && std::max(std::abs(used.yaw_rate), std::abs(measured.yaw_rate)) > deg_to_rad(kSweepRateMinDegS))
+        if (const auto rate = within_sweep_yaw_rate(in, used, f)) measured.yaw_rate = *rate;
     if (!velocities_differ(measured, used)) return;
     FrameFit refined = fit(in, surface_raw, measured, f.registration.T_world_body, 0.0, true);
     if (refined.registration.success) f = std::move(refined);
@@ -115,9 +216,32 @@ void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePo
     const OdometryInput& first = *first_input_;
     const double span = acquisition_span(first, in);
     // A full-revolution pair spans one frame: the registered motion is already the frame's, and
-    // refine_compensation handles the residual skew as for every other frame.
+    // refine_compensation handles the residual skew as for every other frame -- except for a turning boat: the
+    // first keyframe is still as acquired, and the skew of its sweep (a whole revolution's rotation) biases this
+    // registration by about half of it. De-skewed with the same velocity as this scan, the residual skews of both
+    // agree and cancel to first order, so the registered motion is the frame's; de-skew both with it and register
+    // once more.
     if (!(span > 0.0) || std::abs(span - prior.dt_s) <= 0.25 * prior.dt_s) {
-        refine_compensation(in, surface_raw, prior, compensation_velocity(prior), f);
+        BodyVelocity v = compensation_velocity(prior);
+        const Pose2 first_move = last_pose_.inverse() * f.registration.T_world_body;
+        const bool turning = std::abs(rad_to_deg(first_move.yaw)) > kFirstKeyframeDeskewMinDeg &&
+                             first_move.distance() < kFirstKeyframeDeskewMaxMoveM;
+        for (int pass = 0; pass < (turning ? 2 : 0); ++pass) {
+            submap_.replace_oldest(
+                compensate_motion(first_surface_raw_, first.azimuth_times, first.meta, first.stamp_s, v));
+            FrameFit g = fit(in, surface_raw, v, f.registration.T_world_body, 0.0, false);
+            if (!g.registration.success) {
+                submap_.replace_oldest(first_surface_raw_);
+                refine_compensation(in, surface_raw, prior, compensation_velocity(prior), f);
+                return;
+            }
+            f = std::move(g);
+            const BodyVelocity measured =
+                velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s);
+            if (!velocities_differ(measured, v)) break;
+            v = measured;
+        }
+        if (!turning) refine_compensation(in, surface_raw, prior, compensation_velocity(prior), f);
         return;
     }
     const BodyVelocity v = velocity_between(last_pose_.inverse() * f.registration.T_world_body, span);
@@ -203,7 +327,24 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
         else
             submap_.add(transform(f.surface, out.T_world_body), out.T_world_body);
     }
+    // Mid-sweep yaws of registered, de-skewed frames (the first keyframe's once the first motion is known).
+    MidSweepYaw mid;
+    if (out.status != OdometryOutput::Status::Failed && f.velocity)
+        mid = mid_sweep_yaw(in, f.surface, *f.velocity, out.T_world_body);
+    const std::optional<MidSweepYaw> first_mid =
+        (first_input_ && mid.valid && f.velocity)
+            ? std::optional<MidSweepYaw>(MidSweepYaw{first_input_->stamp_s - mean_acquisition_age(*first_input_, first_surface_raw_),
+                                                     -f.velocity->yaw_rate * mean_acquisition_age(*first_input_, first_surface_raw_),
+                                                     true})
+            : std::nullopt;
     accept(out, prior);
+    if (!mid.valid) {
+        mid_history_.clear();
+    } else {
+        if (first_mid && first_mid->valid && std::isfinite(first_mid->t_s)) mid_history_.assign(1, {first_mid->t_s, first_mid->yaw});
+        mid_history_.emplace_back(mid.t_s, mid.yaw);
+        while (mid_history_.size() > 3) mid_history_.pop_front();
+    }
     if (first_input_ && velocity_known_) compensate_first_keyframe(velocity_);
     if (in.want_map_points) out.map_points_world = world_points(in, out);
     return out;

@@ -151,6 +151,27 @@ private:
     void refine_compensation(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
                              const Prior& prior, const BodyVelocity& used, FrameFit& f) const;
 
+    /// The yaw at the mean acquisition time of a frame's surface points, from its registered pose and the yaw
+    /// rate it was de-skewed with. A de-skew rate error e moves the registered yaw at the stamp by about
+    /// -e * (stamp - mean acquisition time) and leaves this one in place (to first order), so it measures the
+    /// yaw history independently of the de-skewing.
+    struct MidSweepYaw {
+        double t_s = 0.0;
+        double yaw = 0.0;  ///< unwrapped, on the scale of yaw_history_
+        bool valid = false;
+    };
+    MidSweepYaw mid_sweep_yaw(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
+                              const BodyVelocity& used, const Pose2& T_world_body) const;
+    /// The yaw rate at this frame's mid-sweep time from the mid-sweep yaws of the previous frames and this one
+    /// (secant with one, parabola with two); empty without a history.
+    std::optional<double> sweep_yaw_rate(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
+                                         const BodyVelocity& used, const Pose2& T_world_body) const;
+
+    /// The yaw rate of this sweep from registering its earlier and later halves separately (from `f`'s
+    /// solution); empty when either half does not register.
+    std::optional<double> within_sweep_yaw_rate(const OdometryInput& in, const BodyVelocity& used,
+                                                const FrameFit& f) const;
+
     /// A registered scan's points in the world frame and the fraction of the circle it covers.
     struct RecentScan {
         PointCloud points_world;
@@ -169,6 +190,7 @@ private:
 
     Config config_;
     std::deque<std::pair<double, double>> yaw_history_;  ///< (stamp, unwrapped yaw) of the last frames
+    std::deque<std::pair<double, double>> mid_history_;  ///< (mid-sweep time, unwrapped yaw), last 3 frames
     std::deque<RecentScan> recent_;  ///< newest last; only while scans are partial
     std::optional<OdometryInput> first_input_;  ///< kept until the first keyframe is compensated
     std::vector<SurfacePoint> first_surface_raw_;  ///< its surface points as acquired
