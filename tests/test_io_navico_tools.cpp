@@ -5,6 +5,7 @@
 #include <cmath>
 #include <filesystem>
 #include <numbers>
+#include <optional>
 #include <random>
 
 #include "io/navico.hpp"
@@ -55,6 +56,24 @@ void write_synthetic_capture(const std::string& path, int revolutions, double pe
                     encode_navico_frame(lines));
     }
     w.close();
+}
+
+/// Removes the filler lines the yaw tool inserts at skipped angles (copies of the next line, one angle earlier),
+/// counting them; checks that they are such copies.
+std::size_t strip_fillers(NavicoFrame& frame) {
+    std::size_t removed = 0;
+    for (std::size_t i = 0; i + 1 < frame.lines.size();) {
+        const NavicoLine& a = frame.lines[i];
+        const NavicoLine& b = frame.lines[i + 1];
+        if (a.scan_number == b.scan_number && a.spoke.samples == b.spoke.samples &&
+            (a.spoke.angle_index + 1) % kNavicoSpokesPerRevolution == b.spoke.angle_index) {
+            frame.lines.erase(frame.lines.begin() + static_cast<long>(i));
+            ++removed;
+        } else {
+            ++i;
+        }
+    }
+    return removed;
 }
 
 std::vector<UdpDatagram> read_all(const std::string& path) {
@@ -191,10 +210,18 @@ TEST_CASE("yaw tool on a synthetic capture: angles shifted by psi(t_spoke), head
     REQUIRE(a.size() == b.size());
     const double t0 = 1.7e9 + 0.0;  // the first spoke's time
     double max_error = 0;
+    std::size_t fillers = 0;
+    std::optional<int> previous_angle;
     for (std::size_t i = 0; i < a.size(); ++i) {
         CHECK(a[i].time_s == doctest::Approx(b[i].time_s).epsilon(1e-15));
         const NavicoFrame fa = decode_navico_frame(a[i].payload.data(), a[i].payload.size());
-        const NavicoFrame fb = decode_navico_frame(b[i].payload.data(), b[i].payload.size());
+        NavicoFrame fb = decode_navico_frame(b[i].payload.data(), b[i].payload.size());
+        // Turning counter-clockwise, the output sweeps every angle once: no angle skipped, none repeated.
+        for (const NavicoLine& l : fb.lines) {
+            if (previous_angle) CHECK((l.spoke.angle_index - *previous_angle + 2048) % 2048 == 1);
+            previous_angle = l.spoke.angle_index;
+        }
+        fillers += strip_fillers(fb);
         REQUIRE(fa.lines.size() == fb.lines.size());
         for (std::size_t j = 0; j < fa.lines.size(); ++j) {
             const int n = static_cast<int>(i * 32 + j);  // spoke number: its time is t0 + n * period / 2048
@@ -209,6 +236,9 @@ TEST_CASE("yaw tool on a synthetic capture: angles shifted by psi(t_spoke), head
         }
     }
     CHECK(max_error <= 0.5 + 1e-6);  // rounded to the nearest spoke
+    // 3 deg/s over 15 s: 45 deg = 256 spokes gained, each one a skipped angle filled.
+    CHECK(fillers == r.gap_spokes_filled);
+    CHECK(std::abs(static_cast<double>(fillers) - 45.0 * 2048 / 360) <= 2.0);
     const Trajectory gt = read_tum(truth);
     REQUIRE(gt.size() > 1000);
     for (const auto& p : gt) {
@@ -279,7 +309,8 @@ TEST_CASE("yaw tool on the real 4G capture (gzip read directly): every spoke's a
         REQUIRE(e);
         CHECK(e->time_s == doctest::Approx(d->time_s).epsilon(1e-15));
         const NavicoFrame fa = decode_navico_frame(d->payload.data(), d->payload.size());
-        const NavicoFrame fb = decode_navico_frame(e->payload.data(), e->payload.size());
+        NavicoFrame fb = decode_navico_frame(e->payload.data(), e->payload.size());
+        strip_fillers(fb);
         REQUIRE(fa.lines.size() == fb.lines.size());
         if (fa.lines.empty()) {
             CHECK(d->payload == e->payload);  // other traffic copied unchanged

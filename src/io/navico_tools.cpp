@@ -150,7 +150,7 @@ NavicoRewriteReport rewrite_navico_capture(const std::string& input, const std::
     RotationPeriodEstimator estimator(kNavicoSpokesPerRevolution, 64, options.nominal_rotation_period_s);
     Trajectory truth;
     std::optional<double> t0;
-    std::optional<int> previous_angle;
+    std::optional<int> previous_angle, previous_input_angle, previous_output_angle;
     double next_truth_s = -1e300;
     constexpr std::size_t line_bytes = kNavicoLineHeaderBytes + kNavicoLineDataBytes;
     constexpr double spokes_per_radian = kNavicoSpokesPerRevolution / kTwoPi;
@@ -170,6 +170,7 @@ NavicoRewriteReport rewrite_navico_capture(const std::string& input, const std::
                 estimator.add(d->time_s, last_angle);
                 // Lines as decoded, matched to their bytes by position (a skipped bad line keeps its bytes).
                 std::size_t next_line = 0;
+                std::vector<std::pair<std::size_t, int>> fills;  // (line position, spokes to insert before it)
                 const std::size_t lines = std::min<std::size_t>(
                     payload[5], (payload.size() - kNavicoFrameHeaderBytes) / line_bytes);
                 for (std::size_t i = 0; i < lines && next_line < frame.lines.size(); ++i) {
@@ -180,6 +181,7 @@ NavicoRewriteReport rewrite_navico_capture(const std::string& input, const std::
                     const NavicoLine& line = frame.lines[next_line++];
                     const int index = line.spoke.angle_index;
                     if (previous_angle && index < *previous_angle) ++report.revolutions;
+                    previous_input_angle = previous_angle;
                     previous_angle = index;
                     const double t = estimator.spoke_time(d->time_s, last_angle, index);
                     if (!t0) {
@@ -194,6 +196,16 @@ NavicoRewriteReport rewrite_navico_capture(const std::string& input, const std::
                         // Clockwise angle index grows by psi: body azimuth phi - psi (counter-clockwise).
                         const long shift = std::lround(psi * spokes_per_radian);
                         const int angle_index = positive_mod(index + shift, kNavicoSpokesPerRevolution);
+                        // Turning against the sweep, the shift steps up by one spoke now and then and would
+                        // leave an angle unsent, which a radar on a turning boat never does: the skipped angle
+                        // gets this spoke too (nearest neighbour in angle).
+                        if (options.fill_gaps && previous_output_angle && previous_input_angle &&
+                            positive_mod(index - *previous_input_angle, kNavicoSpokesPerRevolution) == 1) {
+                            const int step = positive_mod(angle_index - *previous_output_angle,
+                                                          kNavicoSpokesPerRevolution);
+                            if (step >= 2 && step <= 4) fills.emplace_back(i, step - 1);
+                        }
+                        previous_output_angle = angle_index;
                         set_le16(h + kNavicoLineAngleOffset,
                                  static_cast<std::uint16_t>(2 * angle_index + (line.angle_raw & 1)));
                         // Heading (clockwise from north) falls by psi where the word carries a value.
@@ -231,6 +243,34 @@ NavicoRewriteReport rewrite_navico_capture(const std::string& input, const std::
                         std::memcpy(data, resampled, sizeof resampled);
                         ++report.ranges_rewritten;
                     }
+                }
+                if (!fills.empty()) {
+                    // Rebuild the frame with the filler lines (copies of the line after them, earlier angles).
+                    std::vector<std::uint8_t> rebuilt(payload.begin(), payload.begin() + kNavicoFrameHeaderBytes);
+                    std::size_t f = 0;
+                    std::size_t count = 0;
+                    for (std::size_t i = 0; i < lines; ++i) {
+                        const std::uint8_t* h = payload.data() + kNavicoFrameHeaderBytes + i * line_bytes;
+                        if (f < fills.size() && fills[f].first == i) {
+                            const int angle = get_le16(h + kNavicoLineAngleOffset) / 2;
+                            for (int k = fills[f].second; k >= 1; --k) {
+                                const std::size_t at = rebuilt.size();
+                                rebuilt.insert(rebuilt.end(), h, h + line_bytes);
+                                set_le16(rebuilt.data() + at + kNavicoLineAngleOffset,
+                                         static_cast<std::uint16_t>(
+                                             2 * positive_mod(angle - k, kNavicoSpokesPerRevolution)));
+                                ++count;
+                                ++report.gap_spokes_filled;
+                            }
+                            ++f;
+                        }
+                        rebuilt.insert(rebuilt.end(), h, h + line_bytes);
+                        ++count;
+                    }
+                    rebuilt.insert(rebuilt.end(), payload.begin() + kNavicoFrameHeaderBytes + lines * line_bytes,
+                                   payload.end());
+                    rebuilt[5] = static_cast<std::uint8_t>(std::min<std::size_t>(count, kNavicoMaxLines));
+                    payload = std::move(rebuilt);
                 }
             }
         }

@@ -50,6 +50,9 @@ struct NavicoRewriteOptions {
     double nominal_rotation_period_s = 2.5;  ///< per-spoke times before the period is measured
     std::string ground_truth_path;           ///< TUM of the applied yaw (with `yaw`); empty: none
     double ground_truth_interval_s = 0.01;   ///< spacing of the ground-truth poses (spoke times)
+    /// Yaw: an angle the shifted sweep skips (the boat turning against the antenna's sense, one spoke every
+    /// 2048 / (shift per revolution) spokes) is sent too, as a copy of the next spoke: frames then carry 33 lines.
+    bool fill_gaps = true;
 };
 
 struct NavicoRewriteReport {
@@ -58,6 +61,7 @@ struct NavicoRewriteReport {
     std::uint64_t spokes = 0;           ///< lines rewritten
     std::uint64_t headings_adjusted = 0;
     std::uint64_t ranges_rewritten = 0;
+    std::uint64_t gap_spokes_filled = 0;  ///< filler lines inserted (see fill_gaps)
     std::uint64_t revolutions = 0;      ///< angle wraps seen in the input
     std::uint64_t ground_truth_poses = 0;
     double first_spoke_s = 0.0, last_spoke_s = 0.0;
