@@ -229,7 +229,10 @@ void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePo
         for (int pass = 0; pass < (turning ? 2 : 0); ++pass) {
             submap_.replace_oldest(
                 compensate_motion(first_surface_raw_, first.azimuth_times, first.meta, first.stamp_s, v));
-            FrameFit g = fit(in, surface_raw, v, f.registration.T_world_body, 0.0, false);
+            // From the prior (LodeStar's rotation) first: the wide-gate registration against the skewed keyframe
+            // may have walked off.
+            FrameFit g = fit(in, surface_raw, v, pass == 0 ? prior.T_world_body : f.registration.T_world_body, 0.0,
+                             false);
             if (!g.registration.success) {
                 submap_.replace_oldest(first_surface_raw_);
                 refine_compensation(in, surface_raw, prior, compensation_velocity(prior), f);
