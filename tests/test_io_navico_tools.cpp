@@ -13,6 +13,7 @@
 #include "io/pcap_source.hpp"
 #include "io/pcap_writer.hpp"
 #include "io/spoke.hpp"
+#include "io/stream_sources.hpp"
 #include "io/trajectory_io.hpp"
 #include "test_support.hpp"
 
@@ -336,4 +337,43 @@ TEST_CASE("yaw tool on the real 4G capture (gzip read directly): every spoke's a
         CHECK(gt[i].pose.yaw == doctest::Approx(options.yaw->yaw_rad(gt[i].stamp_s - r.first_spoke_s)).epsilon(1e-4));
     MESSAGE("4G zigzag: " << spokes << " spokes rewritten, worst angle error vs psi(arrival) " << worst
                           << " spokes, period " << r.rotation_period_s << " s");
+}
+
+TEST_CASE("heading of the spokes reaches the frames: the newest spoke's, turned with the boat") {
+    test::ScratchDir scratch("navico-heading");
+    const std::string in = (scratch.path / "in.pcap").string();
+    const std::string out = (scratch.path / "out.pcap").string();
+    const std::uint16_t heading = 0x4000 | 1024;  // 90 deg
+    write_synthetic_capture(in, 5, 2.5, heading, 195.0);
+    NavicoRewriteOptions options;
+    options.yaw = parse_yaw_profile("constant:3");
+    rewrite_navico_capture(in, out, options);
+    StreamOptions stream;
+    stream.assembler.image_size_px = 128;
+    for (const std::string& path : {in, out}) {
+        auto source = open_stream_source(path, stream);
+        REQUIRE(source);
+        std::size_t frames = 0;
+        while (auto f = source->next()) {
+            REQUIRE(f->heading_rad);
+            const RadarFrame frame = decode_source_frame(std::move(*f));
+            REQUIRE(frame.heading_rad);
+            // Heading falls by psi(t) (the boat turns counter-clockwise), to the 4096-unit resolution.
+            const double psi = path == in ? 0.0 : 3.0 * std::numbers::pi / 180 * (frame.stamp_s - 1.7e9);
+            CHECK(std::abs(std::remainder(*frame.heading_rad - (std::numbers::pi / 2 - psi), 2 * std::numbers::pi)) <
+                  2 * std::numbers::pi / 4096 + 1e-3);
+            ++frames;
+        }
+        CHECK(frames >= 4);
+    }
+    // A stream without heading gives frames without one.
+    const std::string none = (scratch.path / "none.pcap").string();
+    write_synthetic_capture(none, 3, 2.5, 0x8000, 195.0);
+    auto source = open_stream_source(none, stream);
+    std::size_t frames = 0;
+    while (auto f = source->next()) {
+        CHECK(!f->heading_rad);
+        ++frames;
+    }
+    CHECK(frames >= 2);
 }

@@ -29,6 +29,7 @@ RadarFrame decode_source_frame(SourceFrame&& in) {
     out.stamp_s = in.stamp_s;
     out.meta = in.meta;
     out.azimuth_times = std::move(in.azimuth_times);
+    out.heading_rad = in.heading_rad;
     out.origin = std::move(in.origin);
     if (!in.error.empty()) throw InputError(fmt::format("{}: {}", out.origin, in.error));
     if (!in.encoded.empty()) {

@@ -30,6 +30,7 @@ struct SourceFrame {
     RadarMeta meta;
     AzimuthTimes azimuth_times;
     std::string error;  ///< non-empty: the source knows this frame is bad (e.g. missing file); it is skipped
+    std::optional<double> heading_rad;  ///< true heading at the newest spoke, where the stream carries one
 };
 
 /// Counts a source keeps of what it read, skipped or dropped, with reasons.

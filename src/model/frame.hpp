@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <limits>
 #include <numbers>
+#include <optional>
 #include <opencv2/core.hpp>
 #include <string>
 #include <vector>
@@ -74,6 +75,9 @@ struct RadarFrame {
     RadarMeta meta;
     AzimuthTimes azimuth_times;  ///< empty when the source does not know them
     std::string origin;          ///< file or packet it came from, for messages
+    /// True heading of the bow (clockwise from north, radians) at the frame's newest spoke, where the radar sends
+    /// one (Navico spokes); the odometry does not use it.
+    std::optional<double> heading_rad;
 };
 
 }  // namespace lodestar
