@@ -96,6 +96,10 @@ void RevolutionAssembler::fill(const Spoke& spoke) {
         ++filled_count_;
     }
     times_[a] = spoke.time_s;
+    if (spoke.time_s >= newest_heading_time_s_) {
+        newest_heading_time_s_ = spoke.time_s;
+        newest_heading_rad_ = spoke.heading_rad;
+    }
 }
 
 void RevolutionAssembler::start_revolution(const Spoke& spoke) {
@@ -117,6 +121,7 @@ bool RevolutionAssembler::publish(std::vector<SourceFrame>& out, double stamp_s)
     f.image = converter_->convert(polar_);
     f.meta = meta();
     f.azimuth_times = spoke_azimuth_times(converter_->polar(), times_);
+    f.heading_rad = newest_heading_rad_;
     f.origin = fmt::format("{} frame {} ({} of {} spokes)", options_.origin, f.seq, filled_count_, n);
     out.push_back(std::move(f));
     ++counters_.frames_read;

@@ -93,6 +93,8 @@ private:
     std::uint64_t next_seq_ = 0;
     std::uint64_t revolution_index_ = 0;
     std::uint64_t completed_ = 0;
+    std::optional<double> newest_heading_rad_;  ///< heading of the newest spoke filled (empty: it sent none)
+    double newest_heading_time_s_ = -std::numeric_limits<double>::infinity();
 };
 
 }  // namespace lodestar::io
