@@ -134,7 +134,7 @@ inline std::size_t check_frames_csv(const std::filesystem::path& path) {
     REQUIRE(!lines.empty());
     CHECK(lines[0].rfind("seq,stamp_s,status,", 0) == 0);
     const std::size_t fields = split(lines[0], ',').size();
-    CHECK(fields == 17);
+    CHECK(fields == 18);
     for (std::size_t i = 1; i < lines.size(); ++i) {
         CAPTURE(lines[i]);
         CHECK(split(lines[i], ',').size() == fields);

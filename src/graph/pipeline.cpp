@@ -173,11 +173,13 @@ void decode(FrameWork& w) {
     const double stamp = w.source.stamp_s;
     const std::uint64_t source_index = w.source.source_index;
     std::string origin = w.source.origin;
+    const std::optional<double> heading = w.source.heading_rad;
     run_stage(w, Stage::Decode, "decode", [&] { w.frame = io::decode_source_frame(std::move(w.source)); });
     if (w.failed()) {
         w.frame.stamp_s = stamp;
         w.frame.source_index = source_index;
         w.frame.origin = std::move(origin);
+        w.frame.heading_rad = heading;
     }
     w.source = io::SourceFrame{};  // release the encoded bytes
 }
@@ -375,6 +377,7 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
                 outcome->skip_reason = w->failure;
                 outcome->skip_category = w->failure_category;
                 outcome->stale_sectors = w->has_stale ? w->stale.count() : 0;
+                outcome->heading_rad = w->frame.heading_rad;
                 if (lodestar) outcome->lodestar = LodestarReport{lodestar->theta_rad, lodestar->confidence, lodestar->valid};
                 outcome->stage_seconds = w->stage_seconds;
                 w->outcome = std::move(outcome);

@@ -39,6 +39,7 @@ struct FrameOutcome {
     std::string skip_reason;   ///< one line naming the frame and the problem
     std::string skip_category; ///< short key for counting (e.g. "decode", "registration")
     int stale_sectors = 0;
+    std::optional<double> heading_rad;  ///< the frame's heading from the source (Navico), not used by the odometry
     std::optional<LodestarReport> lodestar;  ///< theta_L and its confidence, when computed
     OdometryOutput odometry;
     std::array<double, kStageCount> stage_seconds{};

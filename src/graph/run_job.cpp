@@ -224,7 +224,7 @@ RunReport run_job(const RunRequest& request) {
         frames_csv.emplace(outputs.path("frames.csv"),
                            "seq,stamp_s,status,x_m,y_m,yaw_rad,theta_L_rad,lodestar_confidence,lodestar_used,"
                            "theta_P_rad,input_points,surface_points,correspondences,keyframe,stale_sectors,"
-                           "registration_ms,message");
+                           "registration_ms,heading_deg,message");
     } catch (const io::OutputError& e) {
         throw io::InputError(fmt::format("output directory {}: {}", outputs.dir().string(), e.what()));
     }
@@ -256,12 +256,14 @@ RunReport run_job(const RunRequest& request) {
         for (char& ch : message)
             if (ch == ',' || ch == '\n' || ch == '\r') ch = ';';
         write_line(*frames_csv,
-                   fmt::format("{},{:.6f},{},{:.4f},{:.4f},{:.6f},{:.6f},{:.3f},{},{:.6f},{},{},{},{},{},{:.3f},{}",
+                   fmt::format("{},{:.6f},{},{:.4f},{:.4f},{:.6f},{:.6f},{:.3f},{},{:.6f},{},{},{},{},{},{:.3f},{},{}",
                                o.seq, o.stamp_s, to_string(od.status), od.T_world_body.x, od.T_world_body.y,
                                od.T_world_body.yaw, o.lodestar ? o.lodestar->theta_rad : 0.0,
                                o.lodestar ? o.lodestar->confidence : 0.0, od.used_lodestar ? 1 : 0, od.theta_P_rad,
                                od.input_points, od.surface_points, od.correspondences, od.keyframe ? 1 : 0,
-                               o.stale_sectors, od.registration_ms, message));
+                               o.stale_sectors, od.registration_ms,
+                               o.heading_rad ? fmt::format("{:.3f}", rad_to_deg(*o.heading_rad)) : std::string(),
+                               message));
         ++done;
         if (!o.processed) {
             ++skipped;
