@@ -196,7 +196,17 @@ int cmd_run(const std::string& input, const fs::path& output, const ConfigFlags&
 }
 
 int cmd_simulate(const sim::ScenarioOptions& options, const fs::path& output, int threads, bool overwrite,
-                 bool quiet) {
+                 bool quiet, const std::string& format = "sequence") {
+    if (format == "navico-pcap") {
+        const graph::SimulateReport r = graph::simulate_to_navico_pcap(options, output, overwrite, !quiet);
+        fs::path truth = output;
+        truth.replace_extension(".tum");
+        std::printf("simulated '%s': %d frames, %.0f m of path, in %.1f s -> %s (Navico spokes), %s\n",
+                    options.scenario.c_str(), r.frames, r.path_length_m, r.wall_time_s, output.string().c_str(),
+                    truth.string().c_str());
+        return 0;
+    }
+    if (format != "sequence") throw UsageError(fmt::format("--format: '{}' (expected sequence or navico-pcap)", format));
     const graph::SimulateReport r = graph::simulate_to_sequence(options, output, threads, overwrite, !quiet);
     std::printf("simulated '%s': %d frames, %.0f m of path, in %.1f s -> %s\n", options.scenario.c_str(), r.frames,
                 r.path_length_m, r.wall_time_s, output.string().c_str());
@@ -375,6 +385,10 @@ int main(int argc, char** argv) {
     simulate->add_option("--threads", sim_threads, "worker threads (0 = all cores)");
     simulate->add_flag("--overwrite", sim_overwrite, "replace an existing sequence");
     simulate->add_flag("--list", sim_list, "list the scenarios");
+    std::string sim_format = "sequence";
+    simulate->add_option("--format", sim_format,
+                         "sequence (a directory) | navico-pcap (Navico spoke packets in a pcap, ground truth in .tum)")
+        ->capture_default_str();
     simulate->add_flag("--quiet", sim_quiet, "no progress display");
 
     // demo
@@ -448,7 +462,7 @@ int main(int argc, char** argv) {
                 return 0;
             }
             if (sim_output.empty()) throw UsageError("simulate needs --output DIR (or --list)");
-            return cmd_simulate(sim_options, sim_output, sim_threads, sim_overwrite, sim_quiet);
+            return cmd_simulate(sim_options, sim_output, sim_threads, sim_overwrite, sim_quiet, sim_format);
         }
         if (*replay) {
             graph::ReplayRequest request;

@@ -4,12 +4,16 @@
 #include <oneapi/tbb/parallel_pipeline.h>
 #include <oneapi/tbb/task_arena.h>
 
+#include <fmt/format.h>
+
 #include <chrono>
 #include <cmath>
 
 #include "io/process_info.hpp"
 #include "io/progress.hpp"
+#include "io/navico_sim_writer.hpp"
 #include "io/sequence.hpp"
+#include "io/trajectory_io.hpp"
 
 namespace lodestar::graph {
 
@@ -66,6 +70,42 @@ SimulateReport simulate_to_sequence(const sim::ScenarioOptions& options, const s
     report.frames = written;
     for (std::size_t i = 1; i < truth.size(); ++i)
         report.path_length_m += std::hypot(truth[i].pose.x - truth[i - 1].pose.x, truth[i].pose.y - truth[i - 1].pose.y);
+    report.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    return report;
+}
+
+SimulateReport simulate_to_navico_pcap(const sim::ScenarioOptions& options, const std::filesystem::path& path,
+                                       bool overwrite, bool progress) {
+    const auto t0 = std::chrono::steady_clock::now();
+    if (!overwrite && std::filesystem::exists(path))
+        throw io::InputError(fmt::format("{}: exists (use --overwrite)", path.string()));
+    const sim::Simulator simulator(options);
+    io::NavicoPolarWriter writer(path.string(), simulator.polar_geometry());
+    const int n = simulator.frame_count();
+    io::Progress bar("lodestar simulate", static_cast<std::uint64_t>(n), progress && io::stderr_is_terminal());
+    for (int i = 0; i < n; ++i) {
+        const sim::Simulator::PolarFrame f = simulator.render_polar(i);
+        writer.add(f.polar, f.spoke_time_s);
+        if (progress) bar.update(static_cast<std::uint64_t>(i + 1), 0);
+    }
+    writer.finish();
+    if (progress) bar.finish(static_cast<std::uint64_t>(n), 0);
+    const Trajectory frames_truth = simulator.ground_truth();
+    Trajectory truth;
+    if (!frames_truth.empty()) {
+        const double start = simulator.acquisition_time(0);
+        for (double t = start; t <= frames_truth.back().stamp_s + 1e-9; t += 0.01)
+            truth.push_back({t, simulator.pose_at(t)});
+    }
+    std::filesystem::path truth_path = path;
+    truth_path.replace_extension(".tum");
+    io::write_tum(truth_path, truth);
+
+    SimulateReport report;
+    report.frames = n;
+    for (std::size_t i = 1; i < frames_truth.size(); ++i)
+        report.path_length_m += std::hypot(frames_truth[i].pose.x - frames_truth[i - 1].pose.x,
+                                           frames_truth[i].pose.y - frames_truth[i - 1].pose.y);
     report.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     return report;
 }

@@ -17,4 +17,10 @@ struct SimulateReport {
 SimulateReport simulate_to_sequence(const sim::ScenarioOptions& options, const std::filesystem::path& sequence_dir,
                                     int threads, bool overwrite, bool progress);
 
+/// Writes the voyage as Navico spoke packets into the pcap `path` (io::NavicoPolarWriter) and its ground truth,
+/// sampled every 10 ms of the voyage (the frames lodestar assembles from the packets have their own stamps), to
+/// `path` with the extension .tum. Rendering is serial (spokes must be written in time order).
+SimulateReport simulate_to_navico_pcap(const sim::ScenarioOptions& options, const std::filesystem::path& path,
+                                       bool overwrite, bool progress);
+
 }  // namespace lodestar::graph
