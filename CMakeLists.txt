@@ -40,6 +40,8 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 pkg_check_modules(PCAP REQUIRED IMPORTED_TARGET libpcap)
 find_package(MPI COMPONENTS C)
 find_package(PCL REQUIRED COMPONENTS common io filters)
+# Header-only kd-tree of the loop closure's place database (src/stages/place_database.*).
+find_package(nanoflann REQUIRED)
 
 set(LODESTAR_WARNINGS -Wall -Wextra -Wno-unused-parameter)
 
@@ -75,7 +77,7 @@ lodestar_link(lodestar_model Eigen3::Eigen ${OpenCV_LIBS} fmt::fmt)
 
 # Algorithms: no TBB, no I/O.
 lodestar_layer(lodestar_stages ${LODESTAR_STAGE_SOURCES})
-lodestar_link(lodestar_stages lodestar_model Ceres::ceres PkgConfig::FFTW3)
+lodestar_link(lodestar_stages lodestar_model Ceres::ceres PkgConfig::FFTW3 nanoflann::nanoflann)
 
 lodestar_layer(lodestar_sim ${LODESTAR_SIM_SOURCES})
 lodestar_link(lodestar_sim lodestar_model lodestar_stages)

@@ -3,7 +3,7 @@
 set -euo pipefail
 packages=(
   build-essential cmake pkg-config git
-  libtbb-dev libeigen3-dev libceres-dev libopencv-dev libfftw3-dev libpcl-dev libfmt-dev doctest-dev
+  libtbb-dev libeigen3-dev libceres-dev libopencv-dev libfftw3-dev libpcl-dev libnanoflann-dev libfmt-dev doctest-dev
   libcli11-dev libyaml-cpp-dev nlohmann-json3-dev libpcap-dev libopenmpi-dev
   tcpreplay iproute2 python3 linux-perf valgrind
 )
