@@ -172,9 +172,9 @@ LoopVerification LoopVerifier::verify(const PlaceKeyframe& query, const PlaceKey
     return v;
 }
 
-std::vector<LoopVerification> LoopVerifier::verify_candidates(const PlaceDatabase& database, std::size_t query_index,
+std::vector<LoopVerification> LoopVerifier::verify_candidates(const PlaceDatabase& database, const PlaceKeyframe& query,
+                                                              std::size_t query_index,
                                                               const std::vector<PlaceCandidate>& candidates) const {
-    const PlaceKeyframe& query = database.keyframe(query_index);
     std::vector<LoopVerification> out;
     out.reserve(candidates.size());
     for (const PlaceCandidate& c : candidates) {

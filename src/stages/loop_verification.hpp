@@ -42,7 +42,7 @@ struct LoopVerificationConfig {
     double grid_cell_m = 4.0;                ///< phase-correlation raster cell
     int grid_cells = 512;                    ///< raster side (cells); power of two
     double min_inlier_fraction = 0.6;
-    double min_matched_fraction = 0.5;
+    double min_matched_fraction = 0.4;
     double max_residual_m = 0.0;             ///< 0 = auto: the registration's loss scale
     double min_information_ratio = 0.05;
     double max_rotation_disagreement_deg = 5.0;
@@ -91,8 +91,10 @@ public:
     LoopVerification verify(const PlaceKeyframe& query, const PlaceKeyframe& candidate, double place_distance = 0.0) const;
 
     /// Every candidate of `query` (database indices from PlaceDatabase::query), then step 5: at most one is
-    /// Accepted. The result has one entry per candidate, in the given order.
-    std::vector<LoopVerification> verify_candidates(const PlaceDatabase& database, std::size_t query_index,
+    /// Accepted. The result has one entry per candidate, in the given order, with query_index set to
+    /// `query_index` (the query's index in the database, or any label when it is not in it).
+    std::vector<LoopVerification> verify_candidates(const PlaceDatabase& database, const PlaceKeyframe& query,
+                                                    std::size_t query_index,
                                                     const std::vector<PlaceCandidate>& candidates) const;
 
     const LoopVerificationConfig& config() const { return config_; }

@@ -133,13 +133,13 @@ std::vector<PlaceCandidate> PlaceDatabase::query(std::size_t query_index) const 
 
 std::vector<PlaceCandidate> PlaceDatabase::query(const PlaceDescriptor& place, double stamp_s, double path_m) const {
     std::vector<PlaceCandidate> out;
-    if (searchable_ == 0) return out;
+    if (keyframes_.empty()) return out;
     if (static_cast<int>(place.key.size()) != key_size_ || place.kind != keyframes_.front().place.kind)
         throw std::invalid_argument("place database: query descriptor of another kind or size");
     // Every searchable keyframe is eligible for the newest; an older query may see some that are not: fetch
     // more and filter (exact: nanoflann returns the true nearest neighbours).
     std::size_t want = static_cast<std::size_t>(config_.kd_neighbours);
-    for (;;) {
+    while (searchable_ > 0) {
         const std::size_t k = std::min(want, searchable_);
         std::vector<std::uint32_t> indices(k);
         std::vector<float> dist2(k);
@@ -164,6 +164,14 @@ std::vector<PlaceCandidate> PlaceDatabase::query(const PlaceDescriptor& place, d
         }
         if (out.size() >= static_cast<std::size_t>(config_.kd_neighbours) || k == searchable_) break;
         want *= 2;
+    }
+    // Keyframes not yet in the tree (within the gaps of the newest one) may be far enough back from a query of
+    // a later keyframe not in the database: compared directly (few: the gaps bound them).
+    for (std::size_t i = searchable_; i < keyframes_.size(); ++i) {
+        const PlaceKeyframe& c = keyframes_[i];
+        if (!eligible(c, stamp_s, path_m)) continue;
+        const PlaceDistance d = place_distance(place, c.place);
+        out.push_back({i, d.distance, d.shift});
     }
     // Deterministic order: distance, then index.
     std::sort(out.begin(), out.end(), [](const PlaceCandidate& a, const PlaceCandidate& b) {

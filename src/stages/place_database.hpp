@@ -7,8 +7,9 @@
 // the odometry's business, not a loop. Time and path only grow, so a keyframe that is eligible for one query is
 // eligible for every later one; the kd-tree (nanoflann's dynamic index: a logarithmic set of static trees, so
 // an insertion costs O(log n) amortised rebuilds) therefore holds exactly the eligible keyframes and a query
-// never has to filter the recent ones out. ScanContext candidates are re-ranked by the full Scan Context
-// distance (`place_distance`) among the `kd_neighbours` nearest ring keys.
+// never has to filter the recent ones out (a query from a keyframe not in the database, later than the newest,
+// also compares the few keyframes not yet in the tree directly). ScanContext candidates are re-ranked by the
+// full Scan Context distance (`place_distance`) among the `kd_neighbours` nearest ring keys.
 //
 // Memory is bounded per keyframe: the place descriptor, the LodeStar descriptor reduced to `rotation_bins`
 // bins (float), at most `max_surface_points` surface points in a compact form (float position, normal,

@@ -39,8 +39,9 @@ const char* to_string(PlaceDescriptorKind kind);
 PlaceDescriptorKind parse_place_descriptor_kind(const std::string& text);
 
 struct PlaceDescriptorConfig {
-    /// Default from the comparison in docs/loop-closure.md.
-    PlaceDescriptorKind kind = PlaceDescriptorKind::SpectrumRange;
+    /// Default from the comparison in docs/loop-closure.md (Scan Context: the wider margin between revisits and
+    /// distractors; the same verified loops).
+    PlaceDescriptorKind kind = PlaceDescriptorKind::ScanContext;
     int harmonics = 32;            ///< SpectrumRange: |F_k| for k = 1..harmonics of the LodeStar descriptor
     double range_weight = 1.0;     ///< SpectrumRange: weight of the (unit) range profile against the spectrum
     int rings = 20;                ///< range rings between min_range_m and max_range_m
