@@ -11,6 +11,7 @@
 #include <doctest/doctest.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -274,6 +275,8 @@ RetrievalScores retrieval_scores(PlaceDescriptorKind kind, int stride = 1) {
 
 struct VerifiedScores {
     int accepted = 0, accepted_right = 0, revisits = 0, accepted_wrong = 0;
+    int verified = 0;             ///< candidates verified
+    double verify_ms = 0.0;       ///< wall time of all verifications
     double max_translation_error_m = 0.0, max_rotation_error_deg = 0.0;
 };
 
@@ -296,7 +299,10 @@ VerifiedScores verified_scores(PlaceDescriptorKind kind, int stride = 1) {
         const Query& q = s.queries[qi];
         const PlaceDescriptor& place = q.made.of(kind);
         const std::vector<PlaceCandidate> c = db.query(place, q.made.keyframe.stamp_s, q.made.keyframe.path_m);
+        const auto t0 = std::chrono::steady_clock::now();
         const std::vector<LoopVerification> results = verifier.verify_candidates(db, q.made.keyframe, qi, c);
+        v.verify_ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+        v.verified += static_cast<int>(c.size());
         const bool revisit = is_revisit(s, q, stride);
         v.revisits += revisit ? 1 : 0;
         for (const LoopVerification& r : results) {
@@ -381,6 +387,14 @@ TEST_CASE("place descriptors are invariant to the heading and tell places apart"
     const double other_sc = place_distance(a.of(SC), far.of(SC)).distance;
     MESSAGE("spectrum-range: turned " << same_sr << ", other place " << other_sr << "; scan-context: turned "
                                       << same_sc.distance << " (shift " << same_sc.shift << "), other place " << other_sc);
+    // Cost of each descriptor per keyframe (wall time, the shared machine).
+    const Descriptor lodestar = s.maker->descriptor.compute(frame.image);
+    for (const PlaceDescriptorExtractor* e : {&s.maker->primary, &s.maker->secondary}) {
+        const auto t0 = std::chrono::steady_clock::now();
+        for (int i = 0; i < 5; ++i) (void)e->compute(frame.image, lodestar);
+        const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() / 5;
+        MESSAGE(std::string(to_string(e->config().kind)) << ": " << ms << " ms per keyframe");
+    }
     CHECK(same_sr < 0.3 * other_sr);
     CHECK(same_sc.distance < 0.5 * other_sc);
     // 123 deg counter-clockwise turn: the old sector s is the new sector s - 20.5, b shifted by ~40 of 60 matches a.
@@ -541,7 +555,8 @@ TEST_CASE("place descriptor comparison on simulated revisits and distractors (do
                                       << ", recall at 100 % precision " << r.recall_at_full_precision << ", max F1 "
                                       << r.max_f1 << ", margin " << r.margin << " | verified: " << v.accepted_right << " right, "
                                       << v.accepted_wrong << " false; max error " << v.max_translation_error_m
-                                      << " m, " << v.max_rotation_error_deg << " deg");
+                                      << " m, " << v.max_rotation_error_deg << " deg; " << v.verify_ms / v.verified
+                                      << " ms per verified candidate");
         };
         line("spectrum-range", sr, vsr);
         line("scan-context", sc, vsc);

@@ -1,6 +1,7 @@
 // The 2D pose graph: a known loop error is distributed, a wrong loop is switched off and changes nothing.
 #include <doctest/doctest.h>
 
+#include <chrono>
 #include <cmath>
 #include <numbers>
 #include <vector>
@@ -174,4 +175,29 @@ TEST_CASE("pose graph: incremental use, node correction and bad input") {
           std::string::npos);
     CHECK(test::error_of([&] { g.add_loop(0, 1, Pose2{}, -Eigen::Matrix3d::Identity()); }).find("positive definite") !=
           std::string::npos);
+}
+
+TEST_CASE("pose graph: a long voyage of repeated circuits solves quickly and keeps every true loop") {
+    // Five laps of the square (205 nodes, 2 km): a loop at every corner of laps 2-5 to the same corner of lap 1.
+    const std::vector<Pose2> lap = square_ground_truth();
+    std::vector<Pose2> truth;
+    for (int l = 0; l < 5; ++l)
+        for (std::size_t i = (l == 0 ? 0 : 1); i < lap.size(); ++i) truth.push_back(lap[i]);
+    std::vector<Pose2> odometry;
+    PoseGraph g = odometry_graph(drifted_relative(truth), odometry);
+    int loops = 0;
+    for (int l = 1; l < 5; ++l)
+        for (int corner = 0; corner < 4; ++corner) {
+            const std::size_t j = static_cast<std::size_t>(40 * l + 10 * corner + 10), i = static_cast<std::size_t>(10 * corner + 10);
+            g.add_loop(i, j, truth[i].inverse() * truth[j], loop_covariance());
+            ++loops;
+        }
+    const auto t0 = std::chrono::steady_clock::now();
+    const PoseGraphSolveReport report = g.optimise();
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    MESSAGE(g.nodes() << " nodes, " << loops << " loops: solved in " << ms << " ms, " << report.iterations
+                      << " iterations; RMS error " << rms_error(odometry, truth) << " m -> " << rms_error(g.poses(), truth) << " m");
+    CHECK(report.loops_rejected == 0);
+    CHECK(rms_error(g.poses(), truth) < rms_error(odometry, truth) / 3.0);
+    CHECK(ms < 5000.0);
 }

@@ -44,6 +44,16 @@ PlaceDescriptorExtractor::PlaceDescriptorExtractor(const RadarMeta& meta, const 
     if (!(config.min_range_m >= 0.0) || !(max_range_m_ > config.min_range_m))
         throw std::invalid_argument("place descriptor: need 0 <= min_range_m < max_range_m (max " +
                                     std::to_string(max_range_m_) + " m)");
+    ring_pixels_.assign(config.rings, 0.0);
+    const double ring_width = (max_range_m_ - config.min_range_m) / config.rings;
+    for (int row = 0; row < meta.image_size_px; ++row)
+        for (int col = 0; col < meta.image_size_px; ++col) {
+            const Eigen::Vector2d b = meta.pixel_to_body(col, row);
+            const double range = b.norm();
+            if (range < config.min_range_m || range >= max_range_m_) continue;
+            ring_pixels_[std::min(config.rings - 1, static_cast<int>((range - config.min_range_m) / ring_width))] += 1.0;
+            ++annulus_pixels_;
+        }
 }
 
 int PlaceDescriptorExtractor::key_size() const {
@@ -62,24 +72,25 @@ PlaceDescriptor PlaceDescriptorExtractor::compute(const cv::Mat& image, const De
     const double r0 = config_.min_range_m, r1 = max_range_m_, ring_width = (r1 - r0) / rings;
     const double res = meta_.resolution_m_per_px;
 
-    // One pass over the pixels of the annulus: per ring the summed intensity and the pixel count, and (Scan
-    // Context) the maximum per polar cell.
-    std::vector<double> ring_sum(rings, 0.0), ring_pixels(rings, 0.0);
+    // One pass over the returns of the annulus: per ring the summed intensity, and (Scan Context) the maximum per
+    // polar cell.
+    std::vector<double> ring_sum(rings, 0.0);
+    const std::vector<double>& ring_pixels = ring_pixels_;
     std::vector<std::uint8_t> context(spectrum ? 0 : static_cast<std::size_t>(rings) * sectors, 0);
-    long returns = 0, annulus = 0;
+    long returns = 0;
+    const long annulus = annulus_pixels_;
+    const auto threshold = static_cast<std::uint8_t>(std::clamp(config_.return_threshold, 1, 255));
     const int row0 = std::max(0, static_cast<int>(std::floor(meta_.center_y_px - r1 / res)));
     const int row1 = std::min(image.rows - 1, static_cast<int>(std::ceil(meta_.center_y_px + r1 / res)));
     for (int row = row0; row <= row1; ++row) {
         const std::uint8_t* p = image.ptr<std::uint8_t>(row);
         const double bx = (meta_.center_y_px - row) * res;  // body x (bow) of this row
         for (int col = 0; col < image.cols; ++col) {
+            if (p[col] < threshold) continue;  // most pixels: nothing to do
             const double by = (meta_.center_x_px - col) * res;
             const double range = std::hypot(bx, by);
             if (range < r0 || range >= r1) continue;
             const int ring = std::min(rings - 1, static_cast<int>((range - r0) / ring_width));
-            ring_pixels[ring] += 1.0;
-            ++annulus;
-            if (p[col] < config_.return_threshold) continue;
             ++returns;
             ring_sum[ring] += p[col];
             if (!spectrum) {

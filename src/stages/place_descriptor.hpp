@@ -83,6 +83,8 @@ private:
     RadarMeta meta_;
     PlaceDescriptorConfig config_;
     double max_range_m_ = 0.0;
+    std::vector<double> ring_pixels_;  ///< pixels of the image in each ring (the geometry's, computed once)
+    long annulus_pixels_ = 0;
 };
 
 /// Rotation-invariant distance between two descriptors of the same kind and size (see the top of this
