@@ -28,6 +28,7 @@
 #include "stages/loop_verification.hpp"
 #include "stages/place_database.hpp"
 #include "stages/place_descriptor.hpp"
+#include "stages/pose_graph.hpp"
 #include "stages/surface_points.hpp"
 #include "test_support.hpp"
 
@@ -596,4 +597,119 @@ TEST_CASE("place database: memory per keyframe is bounded") {
     const std::size_t bound = sizeof(PlaceDescriptor) + 20 * 60 + 52 * 4 + 720 * 4 +
                               1500 * sizeof(CompactSurfacePoint) + sizeof(PlaceKeyframe);
     CHECK(largest <= bound);
+}
+
+TEST_CASE("loop closure chain on a simulated ferry route there and back: loops found, verified, drift removed") {
+    // linear-inport out (frames 0, 6, ..., 156) and back (frames 159, 153, ..., 3, each image turned by a half
+    // turn: the vessel steaming the route the other way, 25 m from the outbound keyframes, other clutter), a place
+    // keyframe every ~50 m. The odometry between keyframes is the true motion with a systematic drift (heading
+    // +0.1 deg per 100 m, scale 1.005), the kind that accumulates over a voyage.
+    const Scenario& s = scenario();
+    sim::ScenarioOptions o;
+    o.scenario = "linear-inport";
+    o.frames = 160;
+    const sim::Simulator voyage(o);
+    struct Leg {
+        int frame;
+        bool back;
+    };
+    std::vector<Leg> legs;
+    for (int f = 0; f <= 156; f += 6) legs.push_back({f, false});
+    for (int f = 159; f >= 3; f -= 6) legs.push_back({f, true});
+
+    PlaceDatabase db(s.maker->database_config);
+    const LoopVerifier verifier = s.maker->verifier();
+    PoseGraph graph;
+    std::vector<Pose2> truth, odometry;
+    double path = 0.0, stamp = 0.0;
+    int accepted = 0, wrong = 0, candidates = 0;
+    for (std::size_t k = 0; k < legs.size(); ++k) {
+        const sim::Simulator::Frame frame = voyage.render(legs[k].frame);
+        const Pose2 T_true = legs[k].back ? frame.T_world_body * Pose2{0.0, 0.0, kPi} : frame.T_world_body;
+        const cv::Mat image = legs[k].back ? turn_image(frame.image, s.meta, kPi) : frame.image;
+        Pose2 T_odo = T_true;
+        if (k > 0) {
+            Pose2 step = truth.back().inverse() * T_true;
+            const double length = step.distance();
+            step.x *= 1.005;
+            step.y *= 1.005;
+            step.yaw = wrap_angle(step.yaw + deg_to_rad(0.1) * length / 100.0);
+            T_odo = odometry.back() * step;
+            path += length;
+            stamp += 15.0 + length / 3.5;  // the turn at the far end takes time too
+        }
+        truth.push_back(T_true);
+        odometry.push_back(T_odo);
+        graph.add_node(k, T_odo);
+        if (k > 0)
+            graph.add_odometry(k - 1, k, odometry[k - 1].inverse() * T_odo,
+                               Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, std::pow(deg_to_rad(0.05), 2)).asDiagonal());
+        const std::size_t q = db.add(s.maker->make(image, k, stamp, path, T_odo).keyframe);
+        const std::vector<PlaceCandidate> c = db.query(q);
+        candidates += static_cast<int>(c.size());
+        for (const LoopVerification& v : verifier.verify_candidates(db, db.keyframe(q), q, c)) {
+            if (!v.passed()) continue;
+            const Pose2 t = truth[v.candidate_index].inverse() * T_true;
+            const bool right = std::hypot(t.x - v.T_candidate_query.x, t.y - v.T_candidate_query.y) < 5.0 &&
+                               std::abs(wrap_angle(t.yaw - v.T_candidate_query.yaw)) < deg_to_rad(2.0);
+            ++accepted;
+            wrong += right ? 0 : 1;
+            graph.add_loop(v.candidate_index, q, v.T_candidate_query, v.covariance);
+        }
+    }
+    const PoseGraphSolveReport report = graph.optimise();
+    const std::vector<Pose2> optimised = graph.poses();
+    auto rms = [&](const std::vector<Pose2>& a) {
+        double sum = 0.0;
+        for (std::size_t i = 0; i < a.size(); ++i) sum += (a[i].translation() - truth[i].translation()).squaredNorm();
+        return std::sqrt(sum / a.size());
+    };
+    // The first node is the world frame of the odometry; the truth starts elsewhere: compare in the first
+    // keyframe's frame.
+    for (auto* t : {&truth, &odometry}) {
+        const Pose2 origin_inv = (*t)[0].inverse();
+        for (Pose2& p : *t) p = origin_inv * p;
+    }
+    std::vector<Pose2> optimised_local = optimised;
+    {
+        const Pose2 origin_inv = optimised[0].inverse();
+        for (Pose2& p : optimised_local) p = origin_inv * p;
+    }
+    // Also after a least-squares planar rigid alignment to the truth (as the APE of `lodestar eval`).
+    auto aligned_rms = [&](const std::vector<Pose2>& a) {
+        Eigen::Vector2d ca = Eigen::Vector2d::Zero(), ct = Eigen::Vector2d::Zero();
+        for (std::size_t i = 0; i < a.size(); ++i) {
+            ca += a[i].translation();
+            ct += truth[i].translation();
+        }
+        ca /= a.size();
+        ct /= a.size();
+        double dot = 0.0, cross = 0.0;
+        for (std::size_t i = 0; i < a.size(); ++i) {
+            const Eigen::Vector2d p = a[i].translation() - ca, q = truth[i].translation() - ct;
+            dot += p.dot(q);
+            cross += p.x() * q.y() - p.y() * q.x();
+        }
+        const double angle = std::atan2(cross, dot);
+        const Eigen::Matrix2d R = Pose2{0.0, 0.0, angle}.rotation();
+        double sum = 0.0;
+        for (std::size_t i = 0; i < a.size(); ++i)
+            sum += (R * (a[i].translation() - ca) + ct - truth[i].translation()).squaredNorm();
+        return std::sqrt(sum / a.size());
+    };
+    const double before = rms(odometry), after = rms(optimised_local);
+    const double before_aligned = aligned_rms(odometry), after_aligned = aligned_rms(optimised_local);
+    MESSAGE(legs.size() << " keyframes over " << path << " m: " << candidates << " candidates, " << accepted
+                        << " loops accepted (" << wrong << " wrong), " << report.loops_rejected
+                        << " switched off by the pose graph; RMS position error " << before << " m -> " << after
+                        << " m from the first keyframe, " << before_aligned << " m -> " << after_aligned
+                        << " m after alignment");
+    CHECK(wrong == 0);
+    CHECK(accepted >= 10);  // most return keyframes close a loop
+    CHECK(report.loops_rejected == 0);
+    // The measure, the APE after alignment, falls to at most a third. Unaligned (from the first keyframe)
+    // less: out and back along one route, the loops see the two legs' drift disagree and split it between them,
+    // but not the heading error the outbound leg had already gathered where the return repeats it.
+    CHECK(after_aligned < before_aligned / 3.0);
+    CHECK(after < 0.5 * before);
 }
