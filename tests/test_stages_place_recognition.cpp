@@ -713,3 +713,36 @@ TEST_CASE("loop closure chain on a simulated ferry route there and back: loops f
     CHECK(after_aligned < before_aligned / 3.0);
     CHECK(after < 0.5 * before);
 }
+
+TEST_CASE("registration covariance: from the information, floored, finite along unconstrained directions") {
+    RegistrationResult r;
+    r.information_length_m = 500.0;
+    r.final_cost = 0.5 * 200.0 * 0.25;  // residual 0.5 m per unit weight over 200 weights
+    r.information = Eigen::Vector3d(100.0, 100.0, 50.0).asDiagonal();
+    const Eigen::Matrix3d c = registration_covariance(r, 0.0, 0.0);
+    CHECK(c(0, 0) == doctest::Approx(0.25 / 100.0));
+    // The third axis is L * theta: var(theta) = sigma^2 / (H_33 / L^2).
+    CHECK(c(2, 2) == doctest::Approx(0.25 / (50.0 / (500.0 * 500.0))));
+    const Eigen::Matrix3d floored = registration_covariance(r, 0.3, deg_to_rad(0.3));
+    CHECK(floored(0, 0) == doctest::Approx(0.25 / 100.0 + 0.09));
+    // A straight coast: nothing along it. Large but finite, and still positive definite.
+    r.information = Eigen::Vector3d(100.0, 0.0, 50.0).asDiagonal();
+    const Eigen::Matrix3d degenerate = registration_covariance(r, 0.3, deg_to_rad(0.3));
+    CHECK(degenerate.allFinite());
+    CHECK(degenerate(1, 1) >= 1e5);
+    CHECK(Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(degenerate).eigenvalues().minCoeff() > 0.0);
+
+    // Verification of keyframes that cannot be compared is a rejection with its reason, never a crash.
+    const Scenario& s = scenario();
+    const LoopVerifier verifier = s.maker->verifier();
+    PlaceKeyframe empty = s.database.front().keyframe;
+    empty.surface.clear();
+    CHECK(verifier.verify(empty, s.database.front().keyframe).reason == "too few surface points");
+    PlaceKeyframe short_descriptor = s.database.front().keyframe;
+    short_descriptor.rotation_descriptor.resize(10);
+    CHECK(verifier.verify(short_descriptor, s.database.front().keyframe).reason ==
+          "rotation descriptors of the wrong length");
+    PlaceKeyframe sea = s.database.front().keyframe;
+    std::fill(sea.rotation_descriptor.begin(), sea.rotation_descriptor.end(), 0.0f);
+    CHECK(verifier.verify(sea, s.database.front().keyframe).reason.find("rotation confidence") != std::string::npos);
+}
