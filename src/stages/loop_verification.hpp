@@ -39,8 +39,8 @@ namespace lodestar {
 
 struct LoopVerificationConfig {
     double min_rotation_confidence = 1.5;    ///< peak-to-side-lobe ratio of the descriptor correlation
-    double grid_cell_m = 4.0;                ///< phase-correlation raster cell
-    int grid_cells = 512;                    ///< raster side (cells); power of two
+    double grid_cell_m = 8.0;                ///< phase-correlation raster cell
+    int grid_cells = 256;                    ///< raster side (cells); power of two
     double min_inlier_fraction = 0.6;
     double min_matched_fraction = 0.4;
     double max_residual_m = 0.0;             ///< 0 = auto: the registration's loss scale
