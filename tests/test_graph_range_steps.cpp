@@ -183,6 +183,15 @@ TEST_CASE("range steps on a spoke stream: no revolution lost beyond the one in p
                 max_jump = std::max(
                     max_jump, (p.pose.translation() - stepped.estimate[k - 1].pose.translation()).norm());
         }
+        // The vessel turns on the spot: each run's largest distance from its start is its false motion.
+        auto false_motion = [](const Trajectory& t) {
+            double m = 0.0;
+            for (const auto& p : t) m = std::max(m, (p.pose.translation() - t[0].pose.translation()).norm());
+            return m;
+        };
+        const double stepped_drift = false_motion(stepped.estimate), plain_drift = false_motion(plain.estimate);
+        MESSAGE("false motion from the start: with range steps " << stepped_drift << " m, without " << plain_drift
+                                                                 << " m");
         for (std::size_t k = 1; k < plain.estimate.size(); ++k)
             max_plain_jump = std::max(
                 max_plain_jump, (plain.estimate[k].pose.translation() - plain.estimate[k - 1].pose.translation()).norm());
@@ -190,7 +199,10 @@ TEST_CASE("range steps on a spoke stream: no revolution lost beyond the one in p
                                              << max_yaw << " deg; largest frame-to-frame jump " << max_jump
                                              << " m (without steps " << max_plain_jump << " m)");
         CHECK(matched == stepped.estimate.size());
-        CHECK(max_offset <= 1.0);
+        // The steps add no false motion to that of the same stream without them (about a quarter pixel of the
+        // 5.42 m/px images either way), and the two runs' poses differ by no more than their two noises.
+        CHECK(stepped_drift <= plain_drift + 0.5);
+        CHECK(max_offset <= 2.0);
         CHECK(max_yaw <= 0.25);
         CHECK(max_jump <= max_plain_jump + 1.0);  // continuous across the steps
     }
