@@ -110,6 +110,11 @@ set(LODESTAR_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH "Real rada
 
 if(LODESTAR_BUILD_TESTS)
   enable_testing()
+  if(LODESTAR_SANITIZE)
+    set(LODESTAR_SANITIZED_BUILD 1)
+  else()
+    set(LODESTAR_SANITIZED_BUILD 0)
+  endif()
   add_library(lodestar_doctest_main OBJECT tests/doctest_main.cpp)
   target_include_directories(lodestar_doctest_main PRIVATE ${OpenCV_INCLUDE_DIRS})
   file(GLOB LODESTAR_TEST_SOURCES CONFIGURE_DEPENDS tests/test_*.cpp)
@@ -135,7 +140,7 @@ if(LODESTAR_BUILD_TESTS)
       LODESTAR_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
       # Sanitizer builds run 3-15x slower: the heaviest end-to-end tests run a reduced set there
       # (test::sanitized_build()), every property still checked on it.
-      LODESTAR_SANITIZED_BUILD=$<IF:$<BOOL:${LODESTAR_SANITIZE}>,1,0>)
+      LODESTAR_SANITIZED_BUILD=${LODESTAR_SANITIZED_BUILD})
     add_test(NAME ${test_name} COMMAND ${test_name})
     set_tests_properties(${test_name} PROPERTIES TIMEOUT 900)
   endforeach()
