@@ -66,9 +66,6 @@ static bool velocities_differ(const BodyVelocity& a, const BodyVelocity& b) {
 constexpr double kFirstKeyframeDeskewMinDeg = 1.0;
 constexpr double kFirstKeyframeDeskewMaxMoveM = 1.0;
 
-/// Yaw rate (deg/s) above which a frame's own sweep is split to measure its rate (within_sweep_yaw_rate).
-constexpr double kSweepRateMinDegS = 0.5;
-
 /// Mean of (stamp - acquisition time) over the surface points' azimuths; NaN when no time is known.
 static double mean_acquisition_age(const OdometryInput& in, const std::vector<SurfacePoint>& surface) {
     double sum = 0.0;
@@ -82,42 +79,6 @@ static double mean_acquisition_age(const OdometryInput& in, const std::vector<Su
         ++count;
     }
     return count > 0 ? sum / static_cast<double>(count) : std::numeric_limits<double>::quiet_NaN();
-}
-
-std::optional<double> Odometry::within_sweep_yaw_rate(const OdometryInput& in, const BodyVelocity& used,
-                                                      const FrameFit& f) const {
-    // Split the de-skewed surface points at the median acquisition age into the earlier and the later half of
-    // the sweep and register each alone from the solution. De-skewed with rate v, a half of mean age a registers
-    // at yaw y - (w - v) a (w the true rate), so the two halves give w - v = (yaw_late - yaw_early) / (a_early -
-    // a_late).
-    std::vector<std::pair<double, std::size_t>> ages;
-    ages.reserve(f.surface.size());
-    for (std::size_t i = 0; i < f.surface.size(); ++i) {
-        double azimuth = std::atan2(f.surface[i].mean.y(), f.surface[i].mean.x());
-        if (azimuth < 0.0) azimuth += 2.0 * std::numbers::pi;
-        const std::optional<double> t = acquisition_time(azimuth, in.azimuth_times, in.meta, in.stamp_s);
-        if (t && std::isfinite(*t)) ages.emplace_back(in.stamp_s - *t, i);
-    }
-    if (ages.size() < 2u * static_cast<std::size_t>(config_.registration.min_correspondences)) return std::nullopt;
-    std::sort(ages.begin(), ages.end());
-    const std::size_t half = ages.size() / 2;
-    std::vector<SurfacePoint> late, early;
-    double age_late = 0.0, age_early = 0.0;
-    for (std::size_t j = 0; j < ages.size(); ++j) {
-        (j < half ? late : early).push_back(f.surface[ages[j].second]);
-        (j < half ? age_late : age_early) += ages[j].first;
-    }
-    age_late /= static_cast<double>(late.size());
-    age_early /= static_cast<double>(early.size());
-    if (!(age_early - age_late > 0.1)) return std::nullopt;
-    ++registrations_;
-    const RegistrationResult r_late =
-        register_scan(late, submap_, f.registration.T_world_body, config_.registration, 0.0, true, parallel_);
-    ++registrations_;
-    const RegistrationResult r_early =
-        register_scan(early, submap_, f.registration.T_world_body, config_.registration, 0.0, true, parallel_);
-    if (!r_late.success || !r_early.success) return std::nullopt;
-    return used.yaw_rate + wrap_angle(r_late.T_world_body.yaw - r_early.T_world_body.yaw) / (age_early - age_late);
 }
 
 Odometry::MidSweepYaw Odometry::mid_sweep_yaw(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
@@ -173,9 +134,9 @@ void Odometry::refine_compensation(const OdometryInput& in, const std::vector<Su
     const std::optional<double> history_rate =
         full ? sweep_yaw_rate(in, f.surface, used, f.registration.T_world_body) : std::nullopt;
     if (history_rate) measured.yaw_rate = *history_rate;
-    // While turning, the rate within this very sweep (a turn starting or ending is not in the history).
-    if (full && std::max(std::abs(used.yaw_rate), std::abs(measured.yaw_rate)) > deg_to_rad(kSweepRateMinDegS))
-        if (const auto rate = within_sweep_yaw_rate(in, used, f)) measured.yaw_rate = *rate;
+    // (A rate measured within the sweep itself, by registering its earlier and later halves apart, was tried and
+    // dropped: external-sim harbour-steep-turns 7.39 m / 1.04 deg without it, 10.90 m / 1.70 deg with it; the
+    // real 4G capture in a +-20 deg zigzag 0.36 deg RMS without, 0.61 with; constant 3 deg/s 0.23 against 0.18.)
     if (!velocities_differ(measured, used)) return;
     FrameFit refined = fit(in, surface_raw, measured, f.registration.T_world_body, 0.0, true);
     if (refined.registration.success) f = std::move(refined);

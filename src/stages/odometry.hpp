@@ -167,11 +167,6 @@ private:
     std::optional<double> sweep_yaw_rate(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
                                          const BodyVelocity& used, const Pose2& T_world_body) const;
 
-    /// The yaw rate of this sweep from registering its earlier and later halves separately (from `f`'s
-    /// solution); empty when either half does not register.
-    std::optional<double> within_sweep_yaw_rate(const OdometryInput& in, const BodyVelocity& used,
-                                                const FrameFit& f) const;
-
     /// A registered scan's points in the world frame and the fraction of the circle it covers.
     struct RecentScan {
         PointCloud points_world;
