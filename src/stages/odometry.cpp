@@ -74,7 +74,9 @@ void Odometry::refine_compensation(const OdometryInput& in, const std::vector<Su
     // The sweep was de-skewed with the predicted velocity; when the registered motion says otherwise, de-skew
     // once more with the registered velocity and refine from the solution.
     if (!f.registration.success) return;
-    const BodyVelocity measured = velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s);
+    const BodyVelocity measured =
+        revolution_velocity(f.registration.T_world_body, in.stamp_s, in.refreshed_fraction)
+            .value_or(velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s));
     if (!velocities_differ(measured, used)) return;
     FrameFit refined = fit(in, surface_raw, measured, f.registration.T_world_body, 0.0, true);
     if (refined.registration.success) f = std::move(refined);
@@ -89,6 +91,10 @@ std::vector<Eigen::Vector2d> world_points(const OdometryInput& in, const Odometr
     for (const RadarPoint& p : points) world.push_back(out.T_world_body * p.position_m);
     return world;
 }
+
+/// Refreshed fractions that make a revolution of partial scans (a little under 1: the fractions are measured
+/// on sectors and add up to 0.98-1.02 over a revolution).
+constexpr double kRevolutionCovered = 0.95;
 
 /// Yaw acceleration of a ship that a partial image's LodeStar rotation may imply against the constant yaw
 /// rate (deg/s^2): large ships change their rate of turn by well under this.
@@ -203,7 +209,7 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
         else
             submap_.add(transform(f.surface, out.T_world_body), out.T_world_body);
     }
-    accept(out, prior);
+    accept(out, prior, in.refreshed_fraction);
     if (first_input_ && velocity_known_) compensate_first_keyframe(velocity_);
     if (in.want_map_points) out.map_points_world = world_points(in, out);
     return out;
@@ -279,7 +285,20 @@ std::optional<double> Odometry::yaw_change_from_span(const OdometryInput& in) co
     return yaw_to - yaw_history_.back().second + velocity_.yaw_rate * (in.stamp_s - to_s);
 }
 
-void Odometry::accept(const OdometryOutput& out, const Prior& prior) {
+std::optional<BodyVelocity> Odometry::revolution_velocity(const Pose2& T_world_body, double stamp_s,
+                                                          double refreshed_fraction) const {
+    if (!(refreshed_fraction < 1.0)) return std::nullopt;
+    // Walk back until the fractions refreshed after the older scan add up to a revolution.
+    double covered = std::max(refreshed_fraction, 0.0);
+    for (auto it = partial_poses_.rbegin(); it != partial_poses_.rend(); ++it) {
+        if (covered >= kRevolutionCovered && stamp_s - it->stamp_s > 0.0)
+            return velocity_between(it->T_world_body.inverse() * T_world_body, stamp_s - it->stamp_s);
+        covered += it->fraction;
+    }
+    return std::nullopt;
+}
+
+void Odometry::accept(const OdometryOutput& out, const Prior& prior, double refreshed_fraction) {
     const double unwrapped =
         yaw_history_.empty() ? out.T_world_body.yaw
                              : yaw_history_.back().second + wrap_angle(out.T_world_body.yaw - last_pose_.yaw);
@@ -288,8 +307,28 @@ void Odometry::accept(const OdometryOutput& out, const Prior& prior) {
     if (out.status == OdometryOutput::Status::Failed) {
         velocity_known_ = false;  // the next frame gates wide: the prior may be off
     } else if (prior.dt_s > 0.0) {
-        velocity_ = velocity_between(last_pose_.inverse() * out.T_world_body, prior.dt_s);
+        const BodyVelocity frame_velocity = velocity_between(last_pose_.inverse() * out.T_world_body, prior.dt_s);
+        velocity_ = frame_velocity;
+        if (const auto revolution = revolution_velocity(out.T_world_body, out.stamp_s, refreshed_fraction)) {
+            // The prior's translation over the revolution, its yaw rate the last frame's (a sector's yaw is well
+            // constrained, and a ship's rate of turn changes within a revolution).
+            velocity_ = *revolution;
+            velocity_.yaw_rate = frame_velocity.yaw_rate;
+        }
         velocity_known_ = true;
+    }
+    if (!(refreshed_fraction < 1.0)) {
+        partial_poses_.clear();
+    } else if (out.status != OdometryOutput::Status::Failed) {
+        partial_poses_.push_back({out.stamp_s, out.T_world_body, std::max(refreshed_fraction, 0.0)});
+        // Keep what the longest baseline needs (a revolution of sectors), bounded.
+        double covered = 0.0;
+        for (const PartialPose& p : partial_poses_) covered += p.fraction;
+        while (partial_poses_.size() > 1 && covered - partial_poses_.front().fraction >= 2.0 * kRevolutionCovered) {
+            covered -= partial_poses_.front().fraction;
+            partial_poses_.pop_front();
+        }
+        while (partial_poses_.size() > 32) partial_poses_.pop_front();
     }
     last_pose_ = out.T_world_body;
     last_stamp_s_ = out.stamp_s;
@@ -339,7 +378,8 @@ OdometryOutput Odometry::skip(std::uint64_t seq, double stamp_s, std::string rea
     const Prior prior = predict(stamp_s, std::nullopt);
     out.T_world_body = prior.T_world_body;
     out.theta_P_rad = wrap_angle(out.T_world_body.yaw - last_pose_.yaw);
-    accept(out, prior);
+    // A frame lost upstream does not end a run of partial scans.
+    accept(out, prior, partial_poses_.empty() ? 1.0 : partial_poses_.back().fraction);
     return out;
 }
 

@@ -135,7 +135,9 @@ private:
     OdometryOutput first_frame(const OdometryInput& in, const std::vector<SurfacePoint>& surface);
     /// Registration outcome -> status and pose; checks motion plausibility.
     void judge(const RegistrationResult& r, const Prior& prior, OdometryOutput& out) const;
-    void accept(const OdometryOutput& out, const Prior& prior);
+    /// `refreshed_fraction`: the frame's (OdometryInput::refreshed_fraction); a partial scan's velocity is
+    /// taken over the last revolution (see revolution_velocity).
+    void accept(const OdometryOutput& out, const Prior& prior, double refreshed_fraction = 1.0);
     bool is_keyframe(const Pose2& T_world_body) const;
 
     /// Once the first motion is known, re-makes the first keyframe with motion compensation (it was taken
@@ -160,6 +162,27 @@ private:
     void remember(RecentScan scan);
     /// Surface points (world frame) of a keyframe from the recent scans (the newest is the keyframe's own).
     std::vector<SurfacePoint> keyframe_surface_world() const;
+
+    /// Partial scans: the velocity over the last revolution, from the registered pose of the scan about one
+    /// revolution back (the refreshed fractions since then add up to a full circle) to `T_world_body` at
+    /// `stamp_s`. One partial scan's registration rests on the refreshed sector alone, and its error depends on
+    /// which sector that is (its geometry, its acquisition times). The velocity between two consecutive partial
+    /// scans doubles that error and feeds it back: de-skewing the scan with its own registered motion shifts its
+    /// registration by about half the velocity error times the frame interval, so the error flips sign from
+    /// frame to frame without decaying, and the constant-velocity prior carries it on. On the low-RCS outport
+    /// coast (1 s images, 2.5 s revolution) the estimate oscillated by metres and slid off by tens of metres.
+    /// Over a revolution of n frames every sector counts once and the feedback gain falls to 1 / (2n - 1). Used for
+    /// the de-skew refinement (translation and yaw) and the prior's translation (its yaw rate stays the last
+    /// frame's). Empty for a full-revolution frame or without such a scan in the history.
+    std::optional<BodyVelocity> revolution_velocity(const Pose2& T_world_body, double stamp_s,
+                                                    double refreshed_fraction) const;
+    /// A registered partial scan (stamp, pose, refreshed fraction) for partial_scan_velocity.
+    struct PartialPose {
+        double stamp_s = 0.0;
+        Pose2 T_world_body;
+        double fraction = 1.0;
+    };
+    std::deque<PartialPose> partial_poses_;  ///< registered partial scans, newest last; only while partial
 
     /// The yaw change prev -> curr from a LodeStar rotation over an acquisition span (see OdometryInput);
     /// empty when the history does not reach back to the span's start.
