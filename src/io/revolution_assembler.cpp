@@ -46,13 +46,24 @@ RadarMeta RevolutionAssembler::meta() const {
     RadarMeta m;
     if (converter_) m = converter_->meta();
     m.contour_rcs = options_.contour_rcs;
-    m.rotation_period_s = options_.rotation_period_s > 0 ? options_.rotation_period_s : measured_period_s_;
+    m.rotation_period_s = options_.rotation_period_s > 0 || !options_.spoke_times_measured ? options_.rotation_period_s
+                                                                                            : measured_period_s_;
     return m;
+}
+
+void RevolutionAssembler::set_source_grid(const std::optional<CartesianGrid>& grid) {
+    if (grid == options_.source_grid) return;
+    options_.source_grid = grid;
+    converter_.reset();
 }
 
 void RevolutionAssembler::ensure_converter() {
     const PolarGeometry polar = geometry_->polar();
     if (converter_ && converter_->polar() == polar) return;
+    if (options_.source_grid) {
+        converter_ = std::make_shared<const ScanConverter>(polar, *options_.source_grid, PolarInterpolation::Nearest);
+        return;
+    }
     const double resolution = options_.resolution_m_per_px > 0
                                   ? options_.resolution_m_per_px
                                   : geometry_->range_last_m / (options_.image_size_px / 2.0);
@@ -100,6 +111,8 @@ void RevolutionAssembler::fill(const Spoke& spoke) {
 
 void RevolutionAssembler::start_revolution(const Spoke& spoke) {
     open_ = true;
+    cleared_in_revolution_ = 0;
+    geometry_changed_in_revolution_ = false;
     prev_rel_ = (spoke.angle_index - seam_ + geometry_->spokes_per_revolution) % geometry_->spokes_per_revolution;
     spokes_in_revolution_ = 0;
     revolution_start_s_ = spoke.time_s;
@@ -116,7 +129,7 @@ bool RevolutionAssembler::publish(std::vector<SourceFrame>& out, double stamp_s)
     f.stamp_s = stamp_s;
     f.image = converter_->convert(polar_);
     f.meta = meta();
-    f.azimuth_times = spoke_azimuth_times(converter_->polar(), times_);
+    if (options_.spoke_times_measured) f.azimuth_times = spoke_azimuth_times(converter_->polar(), times_);
     f.origin = fmt::format("{} frame {} ({} of {} spokes)", options_.origin, f.seq, filled_count_, n);
     out.push_back(std::move(f));
     ++counters_.frames_read;
@@ -132,14 +145,32 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
         return;
     }
     if (!geometry_ || !(*geometry_ == g)) {
-        if (geometry_) {
-            ++counters_.other["geometry_change"];
-            restart("geometry_change");
+        const bool same_angles = geometry_ && geometry_->spokes_per_revolution == g.spokes_per_revolution &&
+                                 geometry_->direction == g.direction &&
+                                 geometry_->azimuth_offset_rad == g.azimuth_offset_rad;
+        if (geometry_) ++counters_.other["geometry_change"];
+        if (same_angles) {
+            // A range (or sample count) change, e.g. a radar's range step: the spokes of the new range continue
+            // the open revolution (its seam, timing and period stay), the spokes of the old range in it are
+            // cleared. At the seam it is published at the new scale if it still has the coverage, so a change
+            // loses at most the revolution in progress.
+            counters_.other["spokes_cleared_by_geometry_change"] += static_cast<std::uint64_t>(filled_count_);
+            cleared_in_revolution_ += filled_count_;
+            geometry_changed_in_revolution_ = open_;
+            const bool was_open = open_;
+            const std::uint64_t in_revolution = spokes_in_revolution_;
+            geometry_ = g;
+            reset_buffer();
+            open_ = was_open;
+            spokes_in_revolution_ = in_revolution;
+            revolution_start_s_ = spoke.time_s;  // what remains of the revolution begins here
+        } else {
+            if (geometry_) restart("geometry_change");
+            geometry_ = g;
+            reset_buffer();
+            last_seam_crossing_s_ = std::numeric_limits<double>::quiet_NaN();
+            next_publish_s_ = std::numeric_limits<double>::quiet_NaN();
         }
-        geometry_ = g;
-        reset_buffer();
-        last_seam_crossing_s_ = std::numeric_limits<double>::quiet_NaN();
-        next_publish_s_ = std::numeric_limits<double>::quiet_NaN();
     }
     const int n = geometry_->spokes_per_revolution;
     const int a = spoke.angle_index;
@@ -200,13 +231,14 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
         double newest = -std::numeric_limits<double>::infinity();
         for (int i = 0; i < n; ++i)
             if (filled_[i]) newest = std::max(newest, times_[i]);
-        counters_.other["missing_spokes"] += static_cast<std::uint64_t>(n - filled_count_);
+        counters_.other["missing_spokes"] +=
+            static_cast<std::uint64_t>(std::max(0, n - filled_count_ - cleared_in_revolution_));
         if (!std::isnan(last_seam_crossing_s_)) measured_period_s_ = spoke.time_s - last_seam_crossing_s_;
         last_seam_crossing_s_ = spoke.time_s;
         if (publish(out, newest))
             ++completed_;
         else
-            ++counters_.dropped["revolution_below_coverage"];
+            ++counters_.dropped[geometry_changed_in_revolution_ ? "geometry_change" : "revolution_below_coverage"];
         reset_buffer();
         start_revolution(spoke);
         fill(spoke);
@@ -244,7 +276,17 @@ void RevolutionAssembler::push(const Spoke& spoke, std::vector<SourceFrame>& out
 
 void RevolutionAssembler::finish(std::vector<SourceFrame>& out) {
     if (options_.mode == AssemblyMode::Revolution) {
-        if (open_ && filled_count_ > 0) ++counters_.dropped["revolution_incomplete_at_end"];
+        // A revolution whose sweep reached the seam again (its last angle within 1/64 of a revolution of it)
+        // is complete although no spoke crossed the seam (a recording ends after its last spoke): published
+        // if it has the coverage; a revolution cut off earlier is dropped.
+        const int n = geometry_ ? geometry_->spokes_per_revolution : 0;
+        if (open_ && geometry_ && prev_rel_ >= n - 1 - n / 64 && filled_count_ >= options_.min_coverage * n) {
+            double newest = -std::numeric_limits<double>::infinity();
+            for (int i = 0; i < geometry_->spokes_per_revolution; ++i) newest = std::max(newest, times_[i]);
+            if (publish(out, newest)) ++completed_;
+        } else if (open_ && filled_count_ > 0) {
+            ++counters_.dropped["revolution_incomplete_at_end"];
+        }
     } else if (geometry_ && filled_count_ > 0) {
         double newest = -std::numeric_limits<double>::infinity();
         for (int i = 0; i < geometry_->spokes_per_revolution; ++i)
