@@ -59,6 +59,15 @@ static bool velocities_differ(const BodyVelocity& a, const BodyVelocity& b) {
     return std::hypot(a.vx - b.vx, a.vy - b.vy) > 0.2 || std::abs(rad_to_deg(a.yaw_rate - b.yaw_rate)) > 0.05;
 }
 
+/// The same for a partial scan (overlapping publication): 0.2 m/s, 0.2 deg/s, as before the finer yaw threshold
+/// for full revolutions. Its sweep spans the refreshed sector only (a yaw-rate error e biases its yaw by about
+/// e * 0.5 s at 1 s / 2.5 s, not e * 1.25 s), and its refinement velocity is the revolution's
+/// (revolution_velocity). Re-de-skewing partial scans on yaw-rate differences of 0.05-0.2 deg/s gave 11.3 m
+/// instead of 0.79 m APE on the 2048 px low-RCS overlap case without spoke times (docs/test-matrix.md).
+static bool partial_scan_velocities_differ(const BodyVelocity& a, const BodyVelocity& b) {
+    return std::hypot(a.vx - b.vx, a.vy - b.vy) > 0.2 || std::abs(rad_to_deg(a.yaw_rate - b.yaw_rate)) > 0.2;
+}
+
 /// Yaw change of the first motion (deg) above which, when the boat moved less than kFirstKeyframeDeskewMaxMoveM
 /// (turning in place), the first keyframe is de-skewed before the first motion is registered again (first_motion).
 /// Otherwise its skew is mostly the translation's, which refine_compensation and compensate_first_keyframe
@@ -180,6 +189,7 @@ void Odometry::refine_compensation(const OdometryInput& in, const std::vector<Su
     if (full && std::max(std::abs(used.yaw_rate), std::abs(measured.yaw_rate)) > deg_to_rad(kSweepRateMinDegS))
         if (const auto rate = within_sweep_yaw_rate(in, used, f)) measured.yaw_rate = *rate;
     if (!velocities_differ(measured, used)) return;
+    if (in.refreshed_fraction < 1.0 && !partial_scan_velocities_differ(measured, used)) return;
     FrameFit refined = fit(in, surface_raw, measured, f.registration.T_world_body, 0.0, true);
     if (refined.registration.success) f = std::move(refined);
 }
