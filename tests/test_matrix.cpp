@@ -245,12 +245,6 @@ TEST_CASE("simulate writes sequences like other people's: no spoke times, no ima
                          doctest::Contains("one geometry"), std::invalid_argument);
 }
 
-// Known open (issue 13 item 1, being fixed by the lead and helper "accuracy"): overlapping publication without
-// per-spoke times diverges offline (tens of metres) and drifts streamed (1.5-9 % of the path), as
-// external-sim/inport-overlap-no-spoke-times does. Flip these to plain cases when item 1 is done.
-#define KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES \
-    *doctest::may_fail() * doctest::description("known open: overlap without spoke times (issue 13 item 1)")
-
 TEST_CASE("matrix: spoke times present, full revolution, 1024 px, contour high, file") {
     check_case({true, false, 1024, ContourRcs::High, false});
 }
@@ -347,34 +341,34 @@ TEST_CASE("matrix: spoke times absent, full revolution, 2048 px, contour low, tc
     check_case({false, false, 2048, ContourRcs::Low, true});
 }
 
-TEST_CASE("matrix: spoke times absent, overlap, 1024 px, contour high, file" KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES) {
+TEST_CASE("matrix: spoke times absent, overlap, 1024 px, contour high, file") {
     check_case({false, true, 1024, ContourRcs::High, false});
 }
 
-TEST_CASE("matrix: spoke times absent, overlap, 1024 px, contour high, tcp" KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES) {
+TEST_CASE("matrix: spoke times absent, overlap, 1024 px, contour high, tcp") {
     check_case({false, true, 1024, ContourRcs::High, true});
 }
 
-TEST_CASE("matrix: spoke times absent, overlap, 1024 px, contour low, file" KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES) {
+TEST_CASE("matrix: spoke times absent, overlap, 1024 px, contour low, file") {
     check_case({false, true, 1024, ContourRcs::Low, false});
 }
 
-TEST_CASE("matrix: spoke times absent, overlap, 1024 px, contour low, tcp" KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES) {
+TEST_CASE("matrix: spoke times absent, overlap, 1024 px, contour low, tcp") {
     check_case({false, true, 1024, ContourRcs::Low, true});
 }
 
-TEST_CASE("matrix: spoke times absent, overlap, 2048 px, contour high, file" KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES) {
+TEST_CASE("matrix: spoke times absent, overlap, 2048 px, contour high, file") {
     check_case({false, true, 2048, ContourRcs::High, false});
 }
 
-TEST_CASE("matrix: spoke times absent, overlap, 2048 px, contour high, tcp" KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES) {
+TEST_CASE("matrix: spoke times absent, overlap, 2048 px, contour high, tcp") {
     check_case({false, true, 2048, ContourRcs::High, true});
 }
 
-TEST_CASE("matrix: spoke times absent, overlap, 2048 px, contour low, file" KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES) {
+TEST_CASE("matrix: spoke times absent, overlap, 2048 px, contour low, file") {
     check_case({false, true, 2048, ContourRcs::Low, false});
 }
 
-TEST_CASE("matrix: spoke times absent, overlap, 2048 px, contour low, tcp" KNOWN_OPEN_OVERLAP_WITHOUT_SPOKE_TIMES) {
+TEST_CASE("matrix: spoke times absent, overlap, 2048 px, contour low, tcp") {
     check_case({false, true, 2048, ContourRcs::Low, true});
 }
