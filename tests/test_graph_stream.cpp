@@ -9,6 +9,7 @@
 #include "graph/replay_job.hpp"
 #include "graph/run_job.hpp"
 #include "graph/simulate_job.hpp"
+#include "stream_support.hpp"
 #include "test_support.hpp"
 
 using namespace lodestar;
@@ -31,23 +32,9 @@ TEST_CASE("streamed over TCP, a voyage gives the offline trajectory within 10 % 
     const graph::RunReport offline_report = graph::run_job(offline);
     REQUIRE(offline_report.evaluation);
 
-    std::promise<std::uint16_t> listening;
-    graph::ReplayRequest replay;
-    replay.input = seq.string();
-    replay.listen = "tcp://127.0.0.1:0";
-    replay.rate = io::SpokeRate::Max;
-    replay.client_wait_s = 30.0;
-    replay.on_listening = [&](std::uint16_t port) { listening.set_value(port); };
-    auto served = std::async(std::launch::async, [&] { return graph::replay_to_tcp(replay); });
-    const std::uint16_t port = listening.get_future().get();
-
-    graph::RunRequest streamed;
-    streamed.input = fmt::format("tcp://127.0.0.1:{}", port);
-    streamed.output_dir = dir.path / "streamed";
-    streamed.ground_truth = seq / "groundtruth.tum";
-    streamed.progress = false;
-    const graph::RunReport streamed_report = graph::run_job(streamed);
-    const graph::ReplayReport replay_report = served.get();
+    test::StreamedRun streamed = test::replay_into_run(seq, dir.path / "streamed", offline.config);
+    const graph::RunReport streamed_report = std::move(streamed.report);
+    const graph::ReplayReport replay_report = streamed.replay;
 
     CHECK(replay_report.frames == 30);
     CHECK(replay_report.clients == 1);

@@ -10,6 +10,7 @@
 
 #include "graph/replay_job.hpp"
 #include "graph/run_job.hpp"
+#include "stream_support.hpp"
 #include "test_support.hpp"
 
 using namespace lodestar;
@@ -48,22 +49,9 @@ Pair offline_and_streamed(const fs::path& seq, const fs::path& out) {
     offline.progress = false;
     p.offline = graph::run_job(offline);
 
-    std::promise<std::uint16_t> listening;
-    graph::ReplayRequest replay;
-    replay.input = seq.string();
-    replay.listen = "tcp://127.0.0.1:0";
-    replay.rate = io::SpokeRate::Max;
-    replay.client_wait_s = 30.0;
-    replay.on_listening = [&](std::uint16_t port) { listening.set_value(port); };
-    auto served = std::async(std::launch::async, [&] { return graph::replay_to_tcp(replay); });
-    const std::uint16_t port = listening.get_future().get();
-    graph::RunRequest streamed;
-    streamed.input = fmt::format("tcp://127.0.0.1:{}", port);
-    streamed.output_dir = out / "streamed";
-    streamed.ground_truth = seq / "groundtruth.tum";
-    streamed.progress = false;
-    p.streamed = graph::run_job(streamed);
-    p.replay = served.get();
+    test::StreamedRun streamed = test::replay_into_run(seq, out / "streamed", offline.config);
+    p.streamed = std::move(streamed.report);
+    p.replay = streamed.replay;
     return p;
 }
 

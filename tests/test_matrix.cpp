@@ -23,6 +23,7 @@
 #include "graph/simulate_job.hpp"
 #include "io/sequence.hpp"
 #include "model/config.hpp"
+#include "stream_support.hpp"
 #include "test_support.hpp"
 
 using namespace lodestar;
@@ -108,28 +109,6 @@ graph::RunReport run_offline(const fs::path& seq, const fs::path& out) {
     return graph::run_job(request);
 }
 
-/// `lodestar replay SEQ --listen tcp://127.0.0.1:0 --rate max` into `lodestar run tcp://127.0.0.1:PORT`.
-graph::RunReport run_streamed(const fs::path& seq, const fs::path& out, graph::ReplayReport& replay_report) {
-    std::promise<std::uint16_t> listening;
-    graph::ReplayRequest replay;
-    replay.input = seq.string();
-    replay.listen = "tcp://127.0.0.1:0";
-    replay.rate = io::SpokeRate::Max;
-    replay.client_wait_s = 30.0;
-    replay.on_listening = [&](std::uint16_t port) { listening.set_value(port); };
-    auto served = std::async(std::launch::async, [&] { return graph::replay_to_tcp(replay); });
-    const std::uint16_t port = listening.get_future().get();
-    graph::RunRequest request;
-    request.input = fmt::format("tcp://127.0.0.1:{}", port);
-    request.output_dir = out;
-    request.config = preset_config("simulator");
-    request.ground_truth = seq / "groundtruth.tum";
-    request.progress = false;
-    graph::RunReport report = graph::run_job(request);
-    replay_report = served.get();
-    return report;
-}
-
 void check_case(const MatrixCase& c) {
     INFO(describe(c));
     if (test::sanitized_build() && c.size_px != 1024) {
@@ -147,7 +126,13 @@ void check_case(const MatrixCase& c) {
     graph::ReplayReport replay_report;
     std::string crash;
     try {
-        report = c.tcp ? run_streamed(seq, out.path, replay_report) : run_offline(seq, out.path);
+        if (c.tcp) {
+            test::StreamedRun streamed = test::replay_into_run(seq, out.path);
+            report = std::move(streamed.report);
+            replay_report = streamed.replay;
+        } else {
+            report = run_offline(seq, out.path);
+        }
     } catch (const std::exception& e) {
         crash = e.what();
     }
