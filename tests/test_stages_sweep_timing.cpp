@@ -105,3 +105,16 @@ TEST_CASE("refreshed fraction from the sectors that carry evidence; rotation per
     CHECK_FALSE(rotation_period_from_interval(0.0, 0.4));
     CHECK_FALSE(rotation_period_from_interval(1.0, 0.0));
 }
+
+TEST_CASE("rotation period over a voyage: the median of the recent intervals' estimates") {
+    RotationPeriodEstimator estimator(5);
+    CHECK_FALSE(estimator.period_s());
+    estimator.add(1.0, 0.0);  // no estimate from this interval
+    CHECK_FALSE(estimator.period_s());
+    for (double f : {0.4, 0.41, 0.39, 0.1, 0.4}) estimator.add(1.0, f);  // one outlier (10 s)
+    REQUIRE(estimator.period_s());
+    CHECK(*estimator.period_s() == doctest::Approx(2.5));
+    // Only the last five count: a radar that changed its rotation rate is followed.
+    for (int i = 0; i < 5; ++i) estimator.add(2.0, 1.0);
+    CHECK(*estimator.period_s() == doctest::Approx(2.0));
+}

@@ -8,7 +8,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <deque>
 #include <exception>
 #include <memory>
 #include <mutex>
@@ -115,7 +114,7 @@ struct PipelineState {
     RadarMeta prev_meta;      ///< geometry of prev_image
     AzimuthTimes prev_times;  ///< measured times of the previous image (empty when it had none)
     double prev_stamp_s = 0.0;
-    std::deque<double> period_estimates;  ///< rotation periods from recent frame intervals (no period in the metadata)
+    RotationPeriodEstimator rotation_period;  ///< from the frame intervals, for metadata without a period
     bool has_prev = false;
 
     // Serial registration stage.
@@ -217,15 +216,9 @@ void derive_sweep_timing(PipelineState& st, FrameWork& w) {
                        .value_or(1.0 - static_cast<double>(w.stale.count()) / w.stale.sectors());
     double period = f.meta.rotation_period_s;
     if (!(period > 0.0) && st.has_prev) {
-        // The median of the recent intervals' estimates: one frame's refreshed fraction is noisy.
-        if (const auto p = rotation_period_from_interval(f.stamp_s - st.prev_stamp_s, fraction)) {
-            st.period_estimates.push_back(*p);
-            if (st.period_estimates.size() > 15) st.period_estimates.pop_front();
-        }
-        if (!st.period_estimates.empty()) {
-            std::vector<double> sorted(st.period_estimates.begin(), st.period_estimates.end());
-            std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-            period = sorted[sorted.size() / 2];
+        st.rotation_period.add(f.stamp_s - st.prev_stamp_s, fraction);
+        if (const auto estimate = st.rotation_period.period_s()) {
+            period = *estimate;
             f.meta.rotation_period_s = period;  // the odometry de-skews and the LodeStar rescaling corrects skew
         }
     }

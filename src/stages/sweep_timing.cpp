@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <vector>
 #include <cmath>
 #include <numbers>
 #include <stdexcept>
@@ -83,6 +84,20 @@ std::optional<double> antenna_azimuth_from_refresh(const StaleSectors& stale, do
 std::optional<double> rotation_period_from_interval(double dt_s, double refreshed_fraction) {
     if (!(dt_s > 0.0) || !(refreshed_fraction > 0.0) || !std::isfinite(dt_s)) return std::nullopt;
     return dt_s / std::min(refreshed_fraction, 1.0);
+}
+
+void RotationPeriodEstimator::add(double dt_s, double refreshed_fraction) {
+    const std::optional<double> p = rotation_period_from_interval(dt_s, refreshed_fraction);
+    if (!p) return;
+    estimates_.push_back(*p);
+    if (estimates_.size() > window_) estimates_.pop_front();
+}
+
+std::optional<double> RotationPeriodEstimator::period_s() const {
+    if (estimates_.empty()) return std::nullopt;
+    std::vector<double> sorted(estimates_.begin(), estimates_.end());
+    std::nth_element(sorted.begin(), sorted.begin() + static_cast<std::ptrdiff_t>(sorted.size() / 2), sorted.end());
+    return sorted[sorted.size() / 2];
 }
 
 }  // namespace lodestar

@@ -14,6 +14,8 @@
 //    the fewest stale sectors); for a full revolution the bow (nothing in the image says otherwise).
 // Under these, an azimuth c was last swept at t(c) = stamp - T * ((c - a0) mod 2 pi) / (2 pi), a0 the antenna
 // azimuth at the stamp (counter-clockwise from the bow).
+#include <cstddef>
+#include <deque>
 #include <optional>
 
 #include "model/frame.hpp"
@@ -39,5 +41,20 @@ std::optional<double> refreshed_fraction_from_evidence(const StaleSectors& stale
 /// The rotation period of a radar whose metadata does not give it, from one frame interval: T = dt / f (see the
 /// top of this header). Empty when dt or f is not positive.
 std::optional<double> rotation_period_from_interval(double dt_s, double refreshed_fraction);
+
+/// The rotation period of a radar whose metadata does not give it, over a voyage: the median of the last
+/// `window` per-interval estimates (rotation_period_from_interval), since one frame's refreshed fraction is noisy.
+class RotationPeriodEstimator {
+public:
+    explicit RotationPeriodEstimator(std::size_t window = 15) : window_(window) {}
+    /// Adds the estimate of one frame interval (ignored when rotation_period_from_interval has none).
+    void add(double dt_s, double refreshed_fraction);
+    /// The median of the estimates kept; empty before the first.
+    std::optional<double> period_s() const;
+
+private:
+    std::size_t window_;
+    std::deque<double> estimates_;
+};
 
 }  // namespace lodestar
