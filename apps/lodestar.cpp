@@ -8,6 +8,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <nlohmann/json.hpp>
+#include <optional>
 
 #include "eval/report.hpp"
 #include "jobs/run_job.hpp"
@@ -73,7 +75,7 @@ struct ConfigFlags {
     std::string preset;  ///< empty: implied by the input kind (run), else "simulator"
     std::string config_file;
     int threads = -1;
-    std::string features, lodestar, overlap, cost, loss, solver, motion_compensation;
+    std::string features, lodestar, overlap, cost, loss, solver, motion_compensation, loop_closure;
     int k = -1;
     int submap = -1;
     int max_in_flight = -1;
@@ -92,6 +94,10 @@ struct ConfigFlags {
         cmd.add_option("--loss", loss, "robust loss: cauchy | huber | none");
         cmd.add_option("--solver", solver, "registration solver: ceres | ceres-robust | gauss-newton");
         cmd.add_option("--motion-compensation", motion_compensation, "de-skew with per-spoke times: on | off");
+        cmd.add_option("--loop-closure", loop_closure,
+                       "place recognition, verified loops and a pose graph (trajectory.optimized.tum, loops.csv): "
+                       "on | off (default on; thresholds in the YAML sections loop_closure, place_descriptor, "
+                       "place_database, loop_verification, pose_graph, docs/loop-closure.md)");
         cmd.add_option("--submap", submap, "keyframes in the registration submap");
         cmd.add_option("--max-in-flight", max_in_flight, "frames in flight in the pipeline (0 = 4 x threads)");
     }
@@ -115,6 +121,7 @@ struct ConfigFlags {
         }
         if (!lodestar.empty()) c.descriptor.enabled = parse_on_off("--lodestar", lodestar);
         if (!overlap.empty()) c.overlap.enabled = parse_on_off("--overlap", overlap);
+        if (!loop_closure.empty()) c.loop_closure.enabled = parse_on_off("--loop-closure", loop_closure);
         if (!motion_compensation.empty())
             c.registration.motion_compensation = parse_on_off("--motion-compensation", motion_compensation);
         if (k >= 0) {
@@ -205,9 +212,15 @@ void print_run_result(const graph::RunReport& r, const fs::path& out) {
                 r.stats.wall_time_s > 0 ? static_cast<double>(r.stats.frames_read) / r.stats.wall_time_s : 0.0,
                 r.stats.threads);
     if (r.evaluation) std::printf("%s", eval::format_summary(*r.evaluation).c_str());
+    if (r.evaluation_optimised)
+        std::printf("optimised (loop closure, %llu loops):\n%s",
+                    static_cast<unsigned long long>(r.summary["loop_closure"].value("loops", 0ULL)),
+                    eval::format_summary(*r.evaluation_optimised).c_str());
     std::printf("outputs in %s: trajectory.tum trajectory.kitti trajectory.times.txt map.pcd trajectory.png "
-                "summary.json config.yaml\n",
-                out.string().c_str());
+                "summary.json config.yaml%s\n",
+                out.string().c_str(),
+                r.stats.loop_closure ? " trajectory.optimized.tum trajectory.optimized.kitti loops.csv map.optimized.pcd"
+                                     : "");
 }
 
 int cmd_run(const std::string& input, const fs::path& output, const ConfigFlags& flags, const MetaFlags& meta,
@@ -362,7 +375,15 @@ Trajectory read_trajectory_file(const fs::path& path, const std::string& times) 
 int cmd_eval(const std::string& estimate_path, const std::string& estimate_times, const std::string& gt_path,
              const std::string& gt_times, const std::string& json_path, const std::string& plot_path,
              const std::string& align, double max_dt) {
-    const Trajectory estimate = read_trajectory_file(estimate_path, estimate_times);
+    // A run's output directory, or its trajectory.tum with trajectory.optimized.tum beside it (loop closure):
+    // both are scored, the odometry and the optimised trajectory.
+    fs::path odometry_path = estimate_path, optimised_path;
+    if (fs::is_directory(odometry_path)) odometry_path /= "trajectory.tum";
+    if (odometry_path.filename() == "trajectory.tum" && estimate_times.empty()) {
+        const fs::path beside = odometry_path.parent_path() / "trajectory.optimized.tum";
+        if (fs::exists(beside)) optimised_path = beside;
+    }
+    const Trajectory estimate = read_trajectory_file(odometry_path, estimate_times);
     const Trajectory truth = read_trajectory_file(gt_path, gt_times);
     eval::EvaluationOptions options;
     try {
@@ -372,16 +393,39 @@ int cmd_eval(const std::string& estimate_path, const std::string& estimate_times
     }
     if (max_dt > 0) options.association.max_time_difference_s = max_dt;
     const eval::EvaluationReport report = eval::evaluate(estimate, truth, options);
+    std::optional<Trajectory> optimised;
+    std::optional<eval::EvaluationReport> optimised_report;
+    if (!optimised_path.empty()) {
+        optimised = read_trajectory_file(optimised_path, "");
+        optimised_report = eval::evaluate(*optimised, truth, options);
+        std::printf("odometry (%s):\n", odometry_path.string().c_str());
+    }
     std::printf("%s", eval::format_summary(report).c_str());
+    if (optimised_report) {
+        std::printf("optimised, loop closure (%s):\n%s", optimised_path.string().c_str(),
+                    eval::format_summary(*optimised_report).c_str());
+        std::printf("APE translation RMSE: odometry %.3f m, optimised %.3f m (ratio %.3f)\n",
+                    report.ape_translation_m.rmse, optimised_report->ape_translation_m.rmse,
+                    report.ape_translation_m.rmse > 0
+                        ? optimised_report->ape_translation_m.rmse / report.ape_translation_m.rmse
+                        : 0.0);
+    }
     if (!json_path.empty()) {
         std::ofstream out(json_path);
-        out << eval::to_json(report, true).dump(2) << '\n';
+        nlohmann::json j = eval::to_json(report, true);
+        if (optimised_report) j = {{"odometry", j}, {"optimized", eval::to_json(*optimised_report, true)}};
+        out << j.dump(2) << '\n';
         if (!out) throw std::runtime_error(fmt::format("{}: cannot write", json_path));
     }
     if (!plot_path.empty()) {
         io::PlotOptions plot;
-        plot.title = fmt::format("{} vs {}", fs::path(estimate_path).filename().string(),
-                                 fs::path(gt_path).filename().string());
+        plot.title = fmt::format("{} vs {}", odometry_path.filename().string(), fs::path(gt_path).filename().string());
+        if (optimised_report) {
+            plot.estimate_label = "odometry";
+            plot.T_gt_est = report.T_gt_est;
+            plot.optimised = *optimised;
+            plot.T_gt_optimised = optimised_report->T_gt_est;
+        }
         io::write_trajectory_plot(plot_path, estimate, &truth, plot);
     }
     return 0;
@@ -506,7 +550,10 @@ int main(int argc, char** argv) {
     auto* evaluate = app.add_subcommand("eval", "compare a trajectory with ground truth (APE, KITTI drift)");
     std::string ev_est, ev_est_times, ev_gt, ev_gt_times, ev_json, ev_plot, ev_align = "se2";
     double ev_max_dt = 0.0;
-    evaluate->add_option("--estimate", ev_est, "estimated trajectory (TUM or KITTI)")->required();
+    evaluate->add_option("--estimate", ev_est,
+                         "estimated trajectory (TUM or KITTI), or a run's output directory: with loop closure, "
+                         "trajectory.tum and trajectory.optimized.tum are both scored")
+        ->required();
     evaluate->add_option("--estimate-times", ev_est_times, "times file of a KITTI estimate");
     evaluate->add_option("--groundtruth", ev_gt,
                          "ground truth (TUM, KITTI, Oxford radar_odometry.csv, or an input directory: its ground "
@@ -515,7 +562,7 @@ int main(int argc, char** argv) {
     evaluate->add_option("--groundtruth-times", ev_gt_times, "times file of a KITTI ground truth");
     evaluate->add_option("--json", ev_json, "write the full report as JSON");
     evaluate->add_option("--plot", ev_plot, "write a PNG plot of both trajectories and the error");
-    evaluate->add_option("--align", ev_align, "alignment: se2 | first | none")->capture_default_str();
+    evaluate->add_option("--align", ev_align, "alignment: se2 | first-pose | none")->capture_default_str();
     evaluate->add_option("--max-dt", ev_max_dt, "largest stamp difference for association, s");
 
     // replay

@@ -74,3 +74,49 @@ pipeline:
   threads: 0
   max_frames_in_flight: 0
   map_voxel_m: 0
+loop_closure:
+  enabled: true
+  keyframe_spacing_m: 40
+  min_return_fraction: 0.002
+  min_revisit_ratio: 3
+  odometry_sigma_m: 0.05
+  odometry_sigma_deg: 0.05
+place_descriptor:
+  kind: scan-context
+  harmonics: 32
+  range_weight: 1
+  rings: 20
+  sectors: 60
+  min_range_m: 150
+  max_range_m: 0
+  return_threshold: 100
+place_database:
+  min_time_gap_s: 60
+  min_path_gap_m: 150
+  candidates: 5
+  kd_neighbours: 16
+  max_place_distance: 0
+  max_surface_points: 1500
+  rotation_bins: 720
+loop_verification:
+  min_rotation_confidence: 1.5
+  grid_cell_m: 8
+  grid_cells: 256
+  min_inlier_fraction: 0.6
+  min_matched_fraction: 0.4
+  max_residual_m: 0
+  min_information_ratio: 0.05
+  max_rotation_disagreement_deg: 5
+  max_correction_m: 25
+  max_drift_fraction: 0.03
+  ambiguity_distance_m: 30
+  min_sigma_m: 0.3
+  min_sigma_deg: 0.3
+pose_graph:
+  odometry_sigma_per_m: 0.01
+  odometry_sigma_deg_per_m: 0.002
+  switch_sigma: 0.1
+  loop_loss_scale: 10
+  min_switch: 0.5
+  reject_and_resolve: true
+  max_iterations: 100

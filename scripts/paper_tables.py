@@ -7,6 +7,7 @@ scenario, plus the trajectory plots of every run.
 
     python3 scripts/paper_tables.py                 # all scenarios, default lengths -> out/paper-tables/
     python3 scripts/paper_tables.py --frames 120    # shorter voyages (quick check)
+    python3 scripts/paper_tables.py --frames 100 --tables III   # the README's table only
 """
 import argparse
 import datetime
@@ -69,6 +70,8 @@ def main():
     parser.add_argument("--seed", type=int, default=1)
     parser.add_argument("--threads", type=int, default=0)
     parser.add_argument("--no-k-table", action="store_true")
+    parser.add_argument("--tables", nargs="*", default=None, choices=["III", "IV", "V", "k"],
+                        help="only these tables (default: all); III is the one the README shows")
     parser.add_argument("--reuse", action="store_true", help="keep the runs whose summary.json exists")
     args = parser.parse_args()
 
@@ -76,7 +79,10 @@ def main():
         sys.exit(f"paper_tables: {args.lodestar} not found; build first (bash scripts/build.sh)")
     listing = subprocess.run([args.lodestar, "simulate", "--list"], capture_output=True, text=True, check=True)
     all_scenarios = [line.split()[0] for line in listing.stdout.splitlines() if line.strip()]
-    scenarios = args.scenarios or [s for s in all_scenarios if s != "spin-in-place"]
+    # The paper's tables are about odometry: the test scenario and the loop-closure voyages (docs/loop-closure.md)
+    # are left out unless named.
+    not_odometry = {"spin-in-place", "circuit-laps", "ferry-there-and-back", "survey-lawnmower", "aliasing-marina"}
+    scenarios = args.scenarios or [s for s in all_scenarios if s not in not_odometry]
     os.makedirs(args.out, exist_ok=True)
 
     # 1. The scenario set.
@@ -93,8 +99,11 @@ def main():
             sys.exit(f"paper_tables: simulating {name} failed, see {args.out}/simulate-{name}.log")
 
     # 2. Every configuration on every scenario.
-    runs = [(table, label, flags) for table, label, flags in CONFIGS]
-    if not args.no_k_table:
+    wanted = set(args.tables) if args.tables else {"III", "IV", "V", "k"}
+    # Tables IV and V start from the Contour and k-nearest rows of Table III.
+    baselines = ({"Contour"} if "IV" in wanted else set()) | ({"k-nearest"} if "V" in wanted else set())
+    runs = [(table, label, flags) for table, label, flags in CONFIGS if table in wanted or label in baselines]
+    if not args.no_k_table and "k" in wanted:
         for k in K_VALUES:
             runs.append(("k", f"Proposed, k={k}",
                          dict(features="contour+knearest", overlap="on", lodestar="on", k=str(k))))
@@ -138,10 +147,10 @@ def main():
               "IV": "Table IV: contour ablation", "V": "Table V: k-nearest ablation",
               "k": "Table VI: number of nearest points k (proposed method)"}
     for table in ["III", "IV", "V", "k"]:
-        rows = [(label) for t, label, _ in runs if t == table]
-        if table == "IV":
+        rows = [(label) for t, label, _ in runs if t == table and (t in wanted)]
+        if table == "IV" and rows:
             rows = ["Contour"] + rows
-        if table == "V":
+        if table == "V" and rows:
             rows = ["k-nearest"] + rows
         if not rows:
             continue

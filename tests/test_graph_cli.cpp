@@ -1,7 +1,6 @@
 // The command line: exit status 0 / 1 / 2 and one-line messages naming what is wrong.
 #include <doctest/doctest.h>
 #include <fmt/format.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -9,28 +8,15 @@
 #include <iterator>
 #include <string>
 
+#include "cli_support.hpp"
 #include "test_support.hpp"
 
 namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-    int status = -1;
-    std::string output;
-};
-
-Result run(const std::string& args) {
-    const std::string binary = std::string(LODESTAR_BINARY_DIR) + "/bin/lodestar";
-    Result r;
-    FILE* pipe = ::popen((binary + " " + args + " 2>&1").c_str(), "r");
-    REQUIRE(pipe != nullptr);
-    char buffer[4096];
-    while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
-    const int raw = ::pclose(pipe);
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    return r;
-}
+using Result = lodestar::test::CliResult;
+Result run(const std::string& args) { return lodestar::test::run_lodestar(args); }
 
 }  // namespace
 

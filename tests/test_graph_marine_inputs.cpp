@@ -3,7 +3,6 @@
 // The trajectories must be identical, and the ground truth read from each layout must give the same evaluation.
 #include <doctest/doctest.h>
 #include <fmt/format.h>
-#include <sys/wait.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +14,7 @@
 #include "io/formats/trajectory_io.hpp"
 #include "jobs/simulate_job.hpp"
 #include "model/config.hpp"
+#include "cli_support.hpp"
 #include "test_support.hpp"
 
 using namespace lodestar;
@@ -22,22 +22,8 @@ namespace fs = std::filesystem;
 
 namespace {
 
-struct Result {
-    int status = -1;
-    std::string output;
-};
-
-Result run(const std::string& args) {
-    const std::string binary = std::string(LODESTAR_BINARY_DIR) + "/bin/lodestar";
-    Result r;
-    FILE* pipe = ::popen((binary + " " + args + " 2>&1").c_str(), "r");
-    REQUIRE(pipe != nullptr);
-    char buffer[4096];
-    while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
-    const int raw = ::pclose(pipe);
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    return r;
-}
+using Result = test::CliResult;
+Result run(const std::string& args) { return test::run_lodestar(args); }
 
 std::string slurp(const fs::path& p) {
     std::ifstream in(p, std::ios::binary);

@@ -52,6 +52,44 @@ double ok_fraction(const std::filesystem::path& frames_csv, std::size_t& rows) {
     return rows ? static_cast<double>(ok) / static_cast<double>(rows) : 0.0;
 }
 
+/// The 4G capture, gunzipped into `dir`; empty (with a message) when the shared data are absent.
+std::string unpacked_4g_capture(const std::filesystem::path& dir) {
+    const auto gz = test::data_dir() / "navico-captures" / "4g-noheading.pcap.gz";
+    if (!std::filesystem::exists(gz)) {
+        MESSAGE("skipped: 4G capture not found at " << gz.string());
+        return {};
+    }
+    const std::string original = (dir / "4g.pcap").string();
+    const auto bytes = io::read_maybe_gzipped(gz.string());
+    std::ofstream(original, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
+                                                    static_cast<std::streamsize>(bytes.size()));
+    return original;
+}
+
+struct YawScore {
+    double rms_deg = 0.0;
+    double max_error_deg = 0.0;
+    double turned_deg = 0.0;  ///< the truth's yaw change over the estimate's span
+};
+
+/// Yaw error of `estimate` against a dense `truth` after first-pose alignment: the estimate starts at the first
+/// frame's true yaw (the truth has no translation, so a position-based alignment cannot fix the yaw offset).
+YawScore score_yaw(const Trajectory& estimate, const Trajectory& truth) {
+    const double offset = yaw_at(truth, estimate.front().stamp_s) - estimate.front().pose.yaw;
+    double sum2 = 0.0, max_error = 0.0;
+    for (const auto& p : estimate) {
+        const double e = wrap_angle(p.pose.yaw + offset - yaw_at(truth, p.stamp_s));
+        sum2 += e * e;
+        max_error = std::max(max_error, std::abs(e));
+    }
+    YawScore score;
+    score.rms_deg = rad_to_deg(std::sqrt(sum2 / static_cast<double>(estimate.size())));
+    score.max_error_deg = rad_to_deg(max_error);
+    score.turned_deg = rad_to_deg(wrap_angle(yaw_at(truth, estimate.back().stamp_s) -
+                                             yaw_at(truth, estimate.front().stamp_s)));
+    return score;
+}
+
 graph::RunReport run_capture(const std::string& input, const std::filesystem::path& out) {
     graph::RunRequest request;
     request.input = input;
@@ -65,18 +103,9 @@ graph::RunReport run_capture(const std::string& input, const std::filesystem::pa
 }  // namespace
 
 TEST_CASE("4G capture turned at 3 deg/s registers on >= 95 % of frames with yaw RMS <= 0.3 deg; unrotated: no drift") {
-    const auto gz = test::data_dir() / "navico-captures" / "4g-noheading.pcap.gz";
-    if (!std::filesystem::exists(gz)) {
-        MESSAGE("skipped: 4G capture not found at " << gz.string());
-        return;
-    }
     test::ScratchDir scratch("navico-yaw-run");
-    const std::string original = (scratch.path / "4g.pcap").string();
-    {
-        const auto bytes = io::read_maybe_gzipped(gz.string());
-        std::ofstream(original, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
-                                                        static_cast<std::streamsize>(bytes.size()));
-    }
+    const std::string original = unpacked_4g_capture(scratch.path);
+    if (original.empty()) return;
     const std::string turned = (scratch.path / "turned.pcap").string();
     io::NavicoRewriteOptions options;
     options.yaw = io::parse_yaw_profile("constant:3");
@@ -101,23 +130,39 @@ TEST_CASE("4G capture turned at 3 deg/s registers on >= 95 % of frames with yaw 
     const Trajectory estimate = io::read_tum(scratch.path / "turned" / "trajectory.tum");
     const Trajectory truth = io::read_tum(options.ground_truth_path);
     REQUIRE(estimate.size() >= 19);
-    // First-pose alignment: the estimate starts at the first frame's true yaw (the truth has no translation, so
-    // a position-based alignment cannot fix the yaw offset).
-    const double offset = yaw_at(truth, estimate.front().stamp_s) - estimate.front().pose.yaw;
-    double sum2 = 0.0, max_error = 0.0, max_offset_m = 0.0;
-    for (const auto& p : estimate) {
-        const double e = wrap_angle(p.pose.yaw + offset - yaw_at(truth, p.stamp_s));
-        sum2 += e * e;
-        max_error = std::max(max_error, std::abs(e));
-        max_offset_m = std::max(max_offset_m, p.pose.distance());
-    }
-    const double rms_deg = rad_to_deg(std::sqrt(sum2 / static_cast<double>(estimate.size())));
-    const double turned_deg = rad_to_deg(wrap_angle(yaw_at(truth, estimate.back().stamp_s) -
-                                                    yaw_at(truth, estimate.front().stamp_s)));
+    const YawScore yaw = score_yaw(estimate, truth);
+    double max_offset_m = 0.0;
+    for (const auto& p : estimate) max_offset_m = std::max(max_offset_m, p.pose.distance());
     MESSAGE("4G turned at 3 deg/s: " << estimate.size() << " frames, registration ok " << 100.0 * ok
-                                     << " %, yaw RMS " << rms_deg << " deg (max " << rad_to_deg(max_error)
-                                     << "), turned " << turned_deg << " deg, largest position " << max_offset_m
+                                     << " %, yaw RMS " << yaw.rms_deg << " deg (max " << yaw.max_error_deg
+                                     << "), turned " << yaw.turned_deg << " deg, largest position " << max_offset_m
                                      << " m; unrotated drift " << still_drift << " m");
-    CHECK(std::abs(turned_deg) > 100.0);  // the profile was really applied (the capture spans ~47 s)
-    CHECK(rms_deg <= 0.3);
+    CHECK(std::abs(yaw.turned_deg) > 100.0);  // the profile was really applied (the capture spans ~47 s)
+    CHECK(yaw.rms_deg <= 0.3);
+}
+
+TEST_CASE("4G capture in a 60 deg turn over 40 s: yaw RMS <= 0.45 deg (the yaw rate changes within a revolution)") {
+    test::ScratchDir scratch("navico-yaw-turn");
+    const std::string original = unpacked_4g_capture(scratch.path);
+    if (original.empty()) return;
+    const std::string turned = (scratch.path / "turned.pcap").string();
+    io::NavicoRewriteOptions options;
+    options.yaw = io::parse_yaw_profile("turn:60", 40.0);
+    options.ground_truth_path = (scratch.path / "turned.tum").string();
+    io::rewrite_navico_capture(original, turned, options);
+    const graph::RunReport report = run_capture(turned, scratch.path / "turned");
+    CHECK(report.accounting.reconciled);
+    std::size_t rows = 0;
+    const double ok = ok_fraction(scratch.path / "turned" / "frames.csv", rows);
+    CHECK(ok >= 0.95);
+    const Trajectory estimate = io::read_tum(scratch.path / "turned" / "trajectory.tum");
+    const Trajectory truth = io::read_tum(options.ground_truth_path);
+    REQUIRE(estimate.size() >= 19);
+    const YawScore yaw = score_yaw(estimate, truth);
+    MESSAGE("4G in a 60 deg turn over 40 s: " << estimate.size() << " frames, registration ok " << 100.0 * ok
+                                               << " %, yaw RMS " << yaw.rms_deg << " deg, turned " << yaw.turned_deg
+                                               << " deg");
+    CHECK(yaw.turned_deg > 55.0);
+    // Measured 0.39 deg; 0.55 deg when theta_L was taken as the rotation between the stamps.
+    CHECK(yaw.rms_deg <= 0.45);
 }

@@ -3,7 +3,6 @@
 // topic, takes the Cartesian metadata and refuses a truncated bag in one line.
 #include <doctest/doctest.h>
 #include <fmt/format.h>
-#include <sys/wait.h>
 
 #include <algorithm>
 #include <charconv>
@@ -16,6 +15,7 @@
 #include "io/formats/rosbag_binding.hpp"
 #include "jobs/run_job.hpp"
 #include "jobs/simulate_job.hpp"
+#include "cli_support.hpp"
 #include "test_support.hpp"
 
 using namespace lodestar;
@@ -104,22 +104,9 @@ graph::RunReport run(const std::string& input, const fs::path& out, const Config
     return graph::run_job(request);
 }
 
-struct CliResult {
-    int status = -1;
-    std::string output;
-};
-
 /// Runs the lodestar binary; `output` is its standard error, or both streams when `with_stdout`.
-CliResult lodestar_cli(const std::string& args, bool with_stdout = false) {
-    const std::string binary = std::string(LODESTAR_BINARY_DIR) + "/bin/lodestar";
-    CliResult r;
-    FILE* pipe = ::popen((binary + " " + args + (with_stdout ? " 2>&1" : " 2>&1 >/dev/null")).c_str(), "r");
-    REQUIRE(pipe != nullptr);
-    char buffer[4096];
-    while (std::fgets(buffer, sizeof buffer, pipe)) r.output += buffer;
-    const int raw = ::pclose(pipe);
-    r.status = WIFEXITED(raw) ? WEXITSTATUS(raw) : -1;
-    return r;
+test::CliResult lodestar_cli(const std::string& args, bool with_stdout = false) {
+    return test::run_lodestar(args, with_stdout ? test::CliOutput::both_streams : test::CliOutput::stderr_only);
 }
 
 /// A simulated voyage without per-spoke times (a Cartesian bag carries none) and the same as a bag.
@@ -230,7 +217,7 @@ TEST_CASE("lodestar run FILE.bag: the topic found, metadata from the command lin
     Config config = preset_config("simulator");
     config.pipeline.threads = 1;
     run(pair.seq.string(), out_dir, config);
-    const CliResult bag_run = lodestar_cli(fmt::format("run {} --output {} --quiet --threads 1 {}",
+    const test::CliResult bag_run = lodestar_cli(fmt::format("run {} --output {} --quiet --threads 1 {}",
                                                        pair.bag.string(), out_bag.string(), meta_flags),
                                            true);
     INFO(bag_run.output);
@@ -238,7 +225,7 @@ TEST_CASE("lodestar run FILE.bag: the topic found, metadata from the command lin
     CHECK(bag_run.output.find("rosbag input: preset 'simulator'") != std::string::npos);
     CHECK(slurp(out_bag / "trajectory.tum") == slurp(out_dir / "trajectory.tum"));
     // A topic the bag does not have is refused, naming the ones it has.
-    const CliResult wrong_topic = lodestar_cli(fmt::format("run {} --output {} --quiet --topic /Navtech/Polar {}",
+    const test::CliResult wrong_topic = lodestar_cli(fmt::format("run {} --output {} --quiet --topic /Navtech/Polar {}",
                                                            pair.bag.string(), (pair.dir.path / "cli-wrong").string(),
                                                            meta_flags));
     CHECK(wrong_topic.status == 1);
@@ -249,7 +236,7 @@ TEST_CASE("lodestar run FILE.bag: the topic found, metadata from the command lin
     const std::string bytes = slurp(pair.bag);
     const fs::path truncated = pair.dir.path / "truncated.bag";
     std::ofstream(truncated, std::ios::binary) << bytes.substr(0, bytes.size() / 3);
-    const CliResult refused = lodestar_cli(fmt::format("run {} --output {} --quiet {}", truncated.string(),
+    const test::CliResult refused = lodestar_cli(fmt::format("run {} --output {} --quiet {}", truncated.string(),
                                                        (pair.dir.path / "cli-trunc").string(), meta_flags));
     CHECK(refused.status == 1);
     CHECK(std::count(refused.output.begin(), refused.output.end(), '\n') == 1);

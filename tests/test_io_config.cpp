@@ -100,9 +100,20 @@ TEST_CASE("the YAML field list covers every field of the configuration") {
     CHECK(fields_in("registration") == field_count<RegistrationConfig>());
     CHECK(fields_in("pipeline") == field_count<PipelineConfig>());
     CHECK(fields_in("") == 1);  // preset
-    // Config itself: preset + the six sections above (a new section needs a new line here and in config_io.hpp).
+    // Loop closure: its own fields in loop_closure, its four stage parts in their own sections.
+    CHECK(fields_in("loop_closure") + 4 == field_count<LoopClosureConfig>());
+    CHECK(fields_in("place_descriptor") == field_count<PlaceDescriptorConfig>());
+    CHECK(fields_in("place_database") == field_count<PlaceDatabaseConfig>());
+    CHECK(fields_in("loop_verification") == field_count<LoopVerificationConfig>());
+    CHECK(fields_in("pose_graph") == field_count<PoseGraphConfig>());
+    constexpr std::size_t loop_closure_size =
+        layout_size<bool, double, double, double, double, double, PlaceDescriptorConfig, PlaceDatabaseConfig,
+                    LoopVerificationConfig, PoseGraphConfig>();
+    CHECK_MESSAGE(sizeof(LoopClosureConfig) == loop_closure_size, "LoopClosureConfig has a member config_io does not know");
+    // Config itself: preset + the seven sections above (a new section needs a new line here and in config_io.hpp).
     constexpr std::size_t known_size = layout_size<std::string, DescriptorConfig, FeatureConfig, OverlapConfig,
-                                                   SurfaceConfig, RegistrationConfig, PipelineConfig>();
+                                                   SurfaceConfig, RegistrationConfig, PipelineConfig,
+                                                   LoopClosureConfig>();
     CHECK_MESSAGE(sizeof(Config) == known_size, "Config has a member that config_io does not know");
 }
 

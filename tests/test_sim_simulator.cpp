@@ -268,7 +268,7 @@ TEST_CASE("ground truth is smooth, within speed and turn-rate limits, in water w
         }
         if (name != "spin-in-place") {
             CHECK(length > 1000.0);
-            CHECK(length < 3200.0);
+            CHECK(length < (name == "circuit-laps" ? 4200.0 : 3200.0));  // three laps of a 1.36 km circuit
         }
         // Continuous pose at 0.1 s: speed <= 8 m/s, yaw rate <= 6 deg/s, bounded acceleration (smooth).
         const double dt = 0.1;

@@ -67,6 +67,12 @@ TEST_CASE("full revolutions: the image rotation becomes the yaw change with the 
         const LodestarRotation d = lodestar_rotation(correlator, prev, curr, T, cfg);
         REQUIRE(d.theta_L_rad);
         CHECK(*d.theta_L_rad == doctest::Approx(*r.theta_L_rad).epsilon(1e-6));
+        // The mean acquisition times of a full sweep ending at the stamp: half a revolution before it.
+        CHECK_FALSE(r.mean_times_s);
+        CHECK_FALSE(d.span_s);
+        REQUIRE(d.mean_times_s);
+        CHECK(d.mean_times_s->first == doctest::Approx(prev.stamp_s - 0.5 * T).epsilon(1e-3));
+        CHECK(d.mean_times_s->second == doctest::Approx(curr.stamp_s - 0.5 * T).epsilon(1e-3));
     }
 }
 

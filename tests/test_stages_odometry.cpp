@@ -266,6 +266,20 @@ TEST_CASE("motion compensation of a slow sweep") {
     }
 }
 
+TEST_CASE("de-skew with a yaw acceleration") {
+    const BodyVelocity v{2.0, 0.5, deg_to_rad(3.0), deg_to_rad(2.0)};
+    for (double dt : {-2.5, -1.0, 0.0, 0.7}) {
+        const Pose2 T = sweep_motion(v, dt);
+        CHECK(T.yaw == doctest::Approx(v.yaw_rate * dt + 0.5 * v.yaw_acceleration * dt * dt).epsilon(1e-12));
+        BodyVelocity constant = v;
+        constant.yaw_acceleration = 0.0;
+        const Pose2 C = sweep_motion(constant, dt), I = integrate(constant, dt);
+        CHECK(C.x == I.x);
+        CHECK(C.y == I.y);
+        CHECK(C.yaw == I.yaw);
+    }
+}
+
 TEST_CASE("a straight featureless coast is flagged degenerate, not trusted") {
     const auto world = test::straight_coast_world();
     const TrueTrajectory trajectory([](double) { return BodyVelocity{5.0, 0.0, 0.0}; }, 60.0, {0.0, 0.0, 0.0});

@@ -721,8 +721,8 @@ TEST_CASE("registration covariance: from the information, floored, finite along 
     r.information = Eigen::Vector3d(100.0, 100.0, 50.0).asDiagonal();
     const Eigen::Matrix3d c = registration_covariance(r, 0.0, 0.0);
     CHECK(c(0, 0) == doctest::Approx(0.25 / 100.0));
-    // The third axis is L * theta: var(theta) = sigma^2 / (H_33 / L^2).
-    CHECK(c(2, 2) == doctest::Approx(0.25 / (50.0 / (500.0 * 500.0))));
+    // The third axis is u = L * theta: var(u) = sigma^2 / H_33, var(theta) = var(u) / L^2.
+    CHECK(c(2, 2) == doctest::Approx(0.25 / (50.0 * 500.0 * 500.0)));
     const Eigen::Matrix3d floored = registration_covariance(r, 0.3, deg_to_rad(0.3));
     CHECK(floored(0, 0) == doctest::Approx(0.25 / 100.0 + 0.09));
     // A straight coast: nothing along it. Large but finite, and still positive definite.

@@ -245,11 +245,11 @@ TEST_CASE("the reweighted Ceres, the robust Ceres and the Gauss-Newton reach the
             config.solver = SolverType::GaussNewton;
             const RegistrationResult with_gn = register_scan(scene.source_body, submap, guess, config);
             CAPTURE(std::string(to_string(solver)));
-            INFO(to_string(cost) << "/" << to_string(loss) << ": ceres (" << with_ceres.T_world_body.x << ", "
+            INFO(std::string(to_string(cost)) << "/" << std::string(to_string(loss)) << ": ceres (" << with_ceres.T_world_body.x << ", "
                                  << with_ceres.T_world_body.y << ", " << rad_to_deg(with_ceres.T_world_body.yaw)
                                  << " deg) cost " << with_ceres.final_cost << ", gauss-newton ("
                                  << with_gn.T_world_body.x << ", " << with_gn.T_world_body.y << ", "
-                                 << rad_to_deg(with_gn.T_world_body.yaw) << " deg) cost " << with_gn.final_cost);
+                                 << rad_to_deg(with_gn.T_world_body.yaw) << " deg) cost " << with_gn.final_cost << ", rounds " << with_ceres.rounds << " / " << with_gn.rounds);
             REQUIRE(with_ceres.success);
             REQUIRE(with_gn.success);
             CHECK(translation_error(with_ceres.T_world_body, with_gn.T_world_body) < 0.02);

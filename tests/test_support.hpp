@@ -24,6 +24,22 @@ inline std::filesystem::path data_dir() {
 /// tests check their properties on a reduced set of cases there.
 inline constexpr bool sanitized_build() { return LODESTAR_SANITIZED_BUILD != 0; }
 
+/// True in the ThreadSanitizer build (gcc and clang define __SANITIZE_THREAD__ / have __has_feature), the slowest:
+/// end-to-end tests whose threads the other tests of their file already run may check their accuracy elsewhere.
+inline constexpr bool thread_sanitized_build() {
+#if defined(__SANITIZE_THREAD__)
+    return true;
+#elif defined(__has_feature)
+#if __has_feature(thread_sanitizer)
+    return true;
+#else
+    return false;
+#endif
+#else
+    return false;
+#endif
+}
+
 /// The message of the exception `fn` throws, or "" when it throws none.
 inline std::string error_of(const std::function<void()>& fn) {
     try {

@@ -16,7 +16,9 @@
 #include "stages/descriptor.hpp"
 #include "stages/features.hpp"
 #include "stages/lodestar_rotation.hpp"
+#include "stages/motion_compensation.hpp"
 #include "stages/overlap.hpp"
+#include "stages/place_descriptor.hpp"
 #include "stages/surface_points.hpp"
 #include "stages/sweep_timing.hpp"
 
@@ -35,6 +37,7 @@ struct StageKit {
     DescriptorExtractor descriptor;
     DescriptorCorrelator correlator;
     PixelSectorMap overlap_sectors;
+    std::optional<PlaceDescriptorExtractor> place;  ///< when loop closure is on
 
     /// The lookup tables are built on `parallel`: the geometry's first frame waits for them in the ordered
     /// overlap stage, and so does every frame behind it (see perf/RESULTS.md, session 4), so every thread helps.
@@ -44,7 +47,9 @@ struct StageKit {
           features(m, config.features, parallel),
           descriptor(m, config.descriptor, parallel),
           correlator(config.descriptor.azimuth_bins, config.descriptor),
-          overlap_sectors(m, config.overlap.sectors, parallel) {}
+          overlap_sectors(m, config.overlap.sectors, parallel) {
+        if (config.loop_closure.enabled) place.emplace(m, config.loop_closure.place);
+    }
 };
 
 bool same_geometry(const RadarMeta& a, const RadarMeta& b) {
@@ -76,6 +81,10 @@ struct FrameWork {
     std::array<double, kStageCount> stage_seconds{};
     Clock::time_point admitted;
     std::shared_ptr<FrameOutcome> outcome;  ///< set by the registration
+    // Loop closure (Config::loop_closure): the image and the LodeStar descriptor are kept to the place node.
+    std::optional<Descriptor> lodestar_descriptor;
+    bool place_keyframe = false;  ///< chosen by the registration node (path since the last place keyframe)
+    double path_m = 0.0;          ///< odometry path up to this frame
 
     bool failed() const { return !failure.empty(); }
     void fail(std::string category, std::string message) {
@@ -124,6 +133,10 @@ struct PipelineState {
     // Serial registration stage.
     std::unique_ptr<Odometry> odometry;
     std::optional<DescriptorSpectrum> prev_spectrum;
+    // Place keyframe choice (in the registration node, in sequence order).
+    std::optional<Pose2> prev_pose;
+    double path_m = 0.0;
+    std::optional<double> last_place_path_m;
 
     PipelineState(io::FrameSource& s, const Config& c, const PipelineControl& ctl)
         : source(s), config(c), control(ctl) {}
@@ -275,7 +288,7 @@ void describe(FrameWork& w) {
     run_stage(w, Stage::Descriptor, "descriptor", [&] {
         if (!w.kit->config.descriptor.enabled) return;
         const DescriptorCorrelator& correlator = w.kit->correlator;
-        const Descriptor descriptor = w.kit->descriptor.compute(*w.image);
+        Descriptor descriptor = w.kit->descriptor.compute(*w.image);
         w.spectrum = correlator.spectrum(descriptor);
         w.spectrum->bin_times_s = descriptor_bin_times(descriptor.bins(), w.frame.azimuth_times);
         w.spectrum->stamp_s = w.frame.stamp_s;
@@ -285,6 +298,7 @@ void describe(FrameWork& w) {
             w.refreshed_spectrum->bin_times_s = w.spectrum->bin_times_s;
             w.refreshed_spectrum->stamp_s = w.frame.stamp_s;
         }
+        if (w.kit->place) w.lodestar_descriptor = std::move(descriptor);
     });
 }
 
@@ -313,6 +327,7 @@ OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<Rot
             lodestar = r.estimate;
             in.theta_L_rad = r.theta_L_rad;
             in.theta_L_span_s = r.span_s;
+            in.theta_L_times_s = r.mean_times_s;
         }
         if (w.spectrum) st.prev_spectrum = std::move(w.spectrum);
         out = st.odometry->process(in);
@@ -331,6 +346,71 @@ OdometryOutput register_frame(PipelineState& st, FrameWork& w, std::optional<Rot
         }
     }
     return out;
+}
+
+/// Loop closure, in the registration node (sequence order, cheap): the odometry path, and whether this frame is a
+/// place keyframe (a registered frame LoopClosureConfig::keyframe_spacing_m along the path from the last one).
+void choose_place_keyframe(PipelineState& st, FrameWork& w, const OdometryOutput& out) {
+    if (!w.kit || !w.kit->place) return;
+    const Pose2& T = out.T_world_body;
+    if (st.prev_pose) st.path_m += (T.translation() - st.prev_pose->translation()).norm();
+    st.prev_pose = T;
+    w.path_m = st.path_m;
+    const bool registered = out.status == OdometryOutput::Status::Ok || out.status == OdometryOutput::Status::FirstFrame;
+    if (w.failed() || !registered || !w.image || w.image->empty() || w.points.empty()) return;
+    // A sweep the odometry could not de-skew (the first frame: no velocity yet) is skewed by up to the distance
+    // travelled in one revolution; a loop to it would be off by that much along track. Not a place keyframe.
+    const bool timing_known = !w.frame.azimuth_times.empty() || w.frame.meta.rotation_period_s > 0.0;
+    if (w.kit->config.registration.motion_compensation && timing_known && !out.deskew_velocity) return;
+    if (st.last_place_path_m && st.path_m - *st.last_place_path_m < w.kit->config.loop_closure.keyframe_spacing_m)
+        return;
+    w.place_keyframe = true;
+    st.last_place_path_m = st.path_m;
+}
+
+/// The place descriptor and what loop closure keeps of a place keyframe (parallel; docs/loop-closure.md).
+/// An open-sea keyframe (too few returns) is not kept.
+void describe_place(FrameWork& w, FrameOutcome& o) {
+    if (!w.place_keyframe || w.failed()) return;
+    const auto t0 = Clock::now();
+    try {
+        const StageKit& kit = *w.kit;
+        if (!w.lodestar_descriptor) w.lodestar_descriptor = kit.descriptor.compute(*w.image);
+        PlaceDescriptor place = kit.place->compute(*w.image, *w.lodestar_descriptor);
+        if (place.return_fraction >= kit.config.loop_closure.min_return_fraction) {
+            // De-skewed as the odometry did (to the body frame at the stamp): a sweep is acquired over a
+            // revolution, and two visits with opposite headings would otherwise disagree by the distance travelled
+            // in one.
+            std::vector<SurfacePoint> surface = compute_surface_points(w.points, kit.config.surface);
+            if (o.odometry.deskew_velocity)
+                surface = compensate_motion(surface, w.frame.azimuth_times, w.frame.meta, o.odometry.stamp_s,
+                                            *o.odometry.deskew_velocity);
+            o.place_keyframe = std::make_shared<PlaceKeyframe>(
+                make_place_keyframe(w.seq, o.odometry.stamp_s, w.path_m, o.odometry.T_world_body, std::move(place),
+                                    *w.lodestar_descriptor, surface, kit.config.loop_closure.database));
+        }
+    } catch (const std::exception&) {
+        // Not a frame failure: the frame's pose stands; the place is simply not kept.
+        o.place_keyframe.reset();
+    }
+    o.place_seconds = std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+/// The loop-closure node's body: the next place keyframe, in sequence order. An error stops the loop closure
+/// (recorded in the report), never the odometry.
+void close_loops(PipelineState& st, LoopClosureRun& run, std::shared_ptr<PlaceKeyframe> keyframe) {
+    if (!run.error.empty()) return;
+    try {
+        if (!run.loop_closure) {
+            const Config& c = st.stats.effective_config;  // resolved before the first frame reached the sink
+            run.loop_closure =
+                std::make_unique<LoopClosure>(c.loop_closure, c.registration, c.surface.radius_m);
+        }
+        run.loop_closure->add(std::move(*keyframe));
+        ++run.place_keyframes;
+    } catch (const std::exception& e) {
+        run.error = fmt::format("loop closure stopped at frame {}: {}", keyframe->seq, e.what());
+    }
 }
 
 }  // namespace
@@ -374,7 +454,8 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
         flow::function_node<std::tuple<WorkPtr, WorkPtr>, WorkPtr> merge(
             g, flow::unlimited, [](const std::tuple<WorkPtr, WorkPtr>& both) {
                 WorkPtr w = std::get<0>(both);
-                w->image.reset();  // features and descriptor are done with the pixels
+                // Features and descriptor are done with the pixels; loop closure keeps them for the place descriptor.
+                if (!w->kit || !w->kit->place) w->image.reset();
                 return w;
             });
         flow::sequencer_node<WorkPtr> extracted_in_order(g, by_seq);
@@ -398,6 +479,7 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
                 outcome->heading_rad = w->frame.heading_rad;
                 if (lodestar) outcome->lodestar = LodestarReport{lodestar->theta_rad, lodestar->confidence, lodestar->valid};
                 outcome->stage_seconds = w->stage_seconds;
+                choose_place_keyframe(st, *w, outcome->odometry);
                 w->outcome = std::move(outcome);
                 return w;
             },
@@ -405,6 +487,9 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
         // The frame's points in the world frame, for the map: in parallel, off the serial stage.
         flow::function_node<WorkPtr, std::shared_ptr<FrameOutcome>> map_points(g, flow::unlimited, [](WorkPtr w) {
             FrameOutcome& o = *w->outcome;
+            describe_place(*w, o);
+            w->image.reset();
+            w->lodestar_descriptor.reset();
             run_stage(*w, Stage::MapPoints, "map_points", [&] {
                 if (o.odometry.status == OdometryOutput::Status::Failed || w->points.empty()) return;
                 OdometryInput in;
@@ -420,8 +505,18 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
         });
         auto outcome_seq = [](const std::shared_ptr<FrameOutcome>& o) { return static_cast<std::size_t>(o->seq); };
         flow::sequencer_node<std::shared_ptr<FrameOutcome>> outcomes_in_order(g, outcome_seq);
+        // Loop closure: fed by the sink with the place keyframes, in sequence order (the sink is serial and ordered,
+        // the node serial with a FIFO queue); nothing downstream waits for it, so the causal pose of every frame is
+        // written at once. Its queue holds place keyframes only.
+        std::shared_ptr<LoopClosureRun> loops;
+        if (config.loop_closure.enabled) loops = std::make_shared<LoopClosureRun>();
+        flow::function_node<std::shared_ptr<PlaceKeyframe>, flow::continue_msg> loop_closure(
+            g, flow::serial, [&st, loops](std::shared_ptr<PlaceKeyframe> keyframe) {
+                close_loops(st, *loops, std::move(keyframe));
+                return flow::continue_msg{};
+            });
         flow::function_node<std::shared_ptr<FrameOutcome>, int> sink(
-            g, flow::serial, [&st](const std::shared_ptr<FrameOutcome>& o) {
+            g, flow::serial, [&st, &loop_closure, loops](const std::shared_ptr<FrameOutcome>& o) {
                 const auto t0 = Clock::now();
                 if (st.control.on_frame) st.control.on_frame(*o);
                 o->stage_seconds[static_cast<int>(Stage::Output)] =
@@ -436,6 +531,13 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
                 for (int s = 0; s < kStageCount; ++s)
                     if (o->processed || o->stage_seconds[s] > 0) st.stats.stage_latency[s].add(o->stage_seconds[s]);
                 st.stats.frame_latency.add(o->latency_s);
+                if (loops) {
+                    loops->place_seconds += o->place_seconds;
+                    if (o->place_keyframe)
+                        loop_closure.try_put(std::move(o->place_keyframe));
+                    else if (o->place_seconds > 0.0)
+                        ++loops->place_keyframes_skipped;
+                }
                 --st.in_flight;
                 return 1;
             });
@@ -458,6 +560,16 @@ PipelineStats run_pipeline(io::FrameSource& source, const Config& config, const 
 
         reader.activate();
         g.wait_for_all();
+        if (loops) {
+            if (loops->loop_closure && loops->error.empty()) {
+                try {
+                    loops->loop_closure->finish();
+                } catch (const std::exception& e) {
+                    loops->error = fmt::format("loop closure: final optimisation failed: {}", e.what());
+                }
+            }
+            st.stats.loop_closure = loops;
+        }
     });
     st.stats.wall_time_s = std::chrono::duration<double>(Clock::now() - t_start).count();
     st.stats.peak_frames_in_flight = st.peak_in_flight.load();

@@ -4,7 +4,9 @@
 //   source -> limiter (frames in flight) -> decode (parallel) -> sequencer -> overlap elimination (ordered)
 //     -> { features + surface points (parallel) , LodeStar descriptor + FFT (parallel) } -> join -> sequencer
 //     -> correlation + registration (the only serial algorithm; it de-skews the surface points)
-//     -> map points (parallel) -> sequencer -> output sink (ordered) -> limiter release
+//     -> map points and place descriptor of a place keyframe (parallel) -> sequencer -> output sink (ordered)
+//     -> limiter release
+//   output sink -> loop closure (serial, place keyframes only, in sequence order; nothing waits for it)
 //
 // A frame that fails anywhere still travels as a placeholder carrying its sequence number and the reason,
 // so the sequencers never stall, and it is reported. The trajectory is identical for any thread count.
@@ -12,13 +14,16 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 
 #include "graph/stage_timing.hpp"
 #include "io/frame_source.hpp"
 #include "model/config.hpp"
+#include "stages/loop_closure.hpp"
 #include "stages/odometry.hpp"
+#include "stages/place_database.hpp"
 
 namespace lodestar::graph {
 
@@ -44,6 +49,20 @@ struct FrameOutcome {
     OdometryOutput odometry;
     std::array<double, kStageCount> stage_seconds{};
     double latency_s = 0.0;  ///< admission to output
+    /// Set on a place keyframe when loop closure is on (Config::loop_closure): what the loop closure keeps of it.
+    /// The sink hands it to the loop-closure node after `on_frame`.
+    std::shared_ptr<PlaceKeyframe> place_keyframe;
+    double place_seconds = 0.0;  ///< place descriptor and keyframe, wall clock (0 when not a place keyframe)
+};
+
+/// The loop closure of a run (Config::loop_closure.enabled), finished after the last frame: the keyframes with
+/// their odometry and optimised poses, every candidate with its decision, the counts.
+struct LoopClosureRun {
+    std::unique_ptr<LoopClosure> loop_closure;  ///< empty until the first place keyframe
+    std::uint64_t place_keyframes = 0;          ///< handed to the loop closure
+    std::uint64_t place_keyframes_skipped = 0;  ///< not kept: open sea (LoopClosureConfig::min_return_fraction)
+    double place_seconds = 0.0;                 ///< place descriptors, summed over keyframes (parallel part)
+    std::string error;                          ///< non-empty when the loop closure failed (then it stopped)
 };
 
 /// Counters and timing of one run.
@@ -61,6 +80,8 @@ struct PipelineStats {
     LatencyHistogram frame_latency;
     Config effective_config;  ///< resolved against the first frame's metadata
     bool config_resolved = false;
+    /// Loop closure of the run; null when it was off.
+    std::shared_ptr<LoopClosureRun> loop_closure;
 };
 
 /// A fatal source error (e.g. a malformed timestamp file part way through); carries the statistics of the

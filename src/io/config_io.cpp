@@ -57,6 +57,8 @@ struct Reader {
                 field = parse_solver_type(text);
             } else if constexpr (std::is_same_v<T, ContourRcs>) {
                 field = parse_contour_rcs(text);
+            } else if constexpr (std::is_same_v<T, PlaceDescriptorKind>) {
+                field = parse_place_descriptor_kind(text);
             } else {
                 static_assert(sizeof(T) == 0, "config field type without a YAML reader");
             }

@@ -96,6 +96,52 @@ void visit_config_fields(ConfigT& c, Visitor&& visit) {
     visit("pipeline", "threads", c.pipeline.threads);
     visit("pipeline", "max_frames_in_flight", c.pipeline.max_frames_in_flight);
     visit("pipeline", "map_voxel_m", c.pipeline.map_voxel_m);
+
+    // Loop closure (docs/loop-closure.md, thresholds documented there and in model/config.hpp).
+    auto& lc = c.loop_closure;
+    visit("loop_closure", "enabled", lc.enabled);
+    visit("loop_closure", "keyframe_spacing_m", lc.keyframe_spacing_m);
+    visit("loop_closure", "min_return_fraction", lc.min_return_fraction);
+    visit("loop_closure", "min_revisit_ratio", lc.min_revisit_ratio);
+    visit("loop_closure", "odometry_sigma_m", lc.odometry_sigma_m);
+    visit("loop_closure", "odometry_sigma_deg", lc.odometry_sigma_deg);
+    visit("place_descriptor", "kind", lc.place.kind);
+    visit("place_descriptor", "harmonics", lc.place.harmonics);
+    visit("place_descriptor", "range_weight", lc.place.range_weight);
+    visit("place_descriptor", "rings", lc.place.rings);
+    visit("place_descriptor", "sectors", lc.place.sectors);
+    visit("place_descriptor", "min_range_m", lc.place.min_range_m);
+    visit("place_descriptor", "max_range_m", lc.place.max_range_m);
+    visit("place_descriptor", "return_threshold", lc.place.return_threshold);
+    visit("place_database", "min_time_gap_s", lc.database.min_time_gap_s);
+    visit("place_database", "min_path_gap_m", lc.database.min_path_gap_m);
+    visit("place_database", "candidates", lc.database.candidates);
+    visit("place_database", "kd_neighbours", lc.database.kd_neighbours);
+    visit("place_database", "max_place_distance", lc.database.max_place_distance);
+    visit("place_database", "max_surface_points", lc.database.max_surface_points);
+    visit("place_database", "rotation_bins", lc.database.rotation_bins);
+    auto& v = lc.verification;
+    visit("loop_verification", "min_rotation_confidence", v.min_rotation_confidence);
+    visit("loop_verification", "grid_cell_m", v.grid_cell_m);
+    visit("loop_verification", "grid_cells", v.grid_cells);
+    visit("loop_verification", "min_inlier_fraction", v.min_inlier_fraction);
+    visit("loop_verification", "min_matched_fraction", v.min_matched_fraction);
+    visit("loop_verification", "max_residual_m", v.max_residual_m);
+    visit("loop_verification", "min_information_ratio", v.min_information_ratio);
+    visit("loop_verification", "max_rotation_disagreement_deg", v.max_rotation_disagreement_deg);
+    visit("loop_verification", "max_correction_m", v.max_correction_m);
+    visit("loop_verification", "max_drift_fraction", v.max_drift_fraction);
+    visit("loop_verification", "ambiguity_distance_m", v.ambiguity_distance_m);
+    visit("loop_verification", "min_sigma_m", v.min_sigma_m);
+    visit("loop_verification", "min_sigma_deg", v.min_sigma_deg);
+    auto& g = lc.pose_graph;
+    visit("pose_graph", "odometry_sigma_per_m", g.odometry_sigma_per_m);
+    visit("pose_graph", "odometry_sigma_deg_per_m", g.odometry_sigma_deg_per_m);
+    visit("pose_graph", "switch_sigma", g.switch_sigma);
+    visit("pose_graph", "loop_loss_scale", g.loop_loss_scale);
+    visit("pose_graph", "min_switch", g.min_switch);
+    visit("pose_graph", "reject_and_resolve", g.reject_and_resolve);
+    visit("pose_graph", "max_iterations", g.max_iterations);
 }
 
 /// Reads a YAML configuration on top of `base`: keys present override, keys absent keep base's value.

@@ -16,6 +16,7 @@
 #include "io/config_io.hpp"
 #include "io/process_info.hpp"
 #include "io/outputs/progress.hpp"
+#include "io/outputs/loop_outputs.hpp"
 #include "io/outputs/run_outputs.hpp"
 #include "io/formats/sequence.hpp"
 #include "io/formats/trajectory_io.hpp"
@@ -116,6 +117,30 @@ private:
     std::atomic<bool> done_{false};
     std::thread thread_;
 };
+
+/// The loop-closure part of summary.json.
+nlohmann::json loop_closure_json(const LoopClosureRun& run, double path_length_m) {
+    nlohmann::json j;
+    j["enabled"] = true;
+    j["error"] = run.error.empty() ? nlohmann::json() : nlohmann::json(run.error);
+    j["place_keyframes_open_sea"] = run.place_keyframes_skipped;
+    const LoopClosureCounts c = run.loop_closure ? run.loop_closure->counts() : LoopClosureCounts{};
+    j["keyframes"] = c.keyframes;
+    j["candidates"] = c.candidates;
+    j["verified"] = c.verified;
+    j["rejected"] = c.rejected_by_verification + c.rejected_by_pose_graph;
+    j["rejected_by_verification"] = c.rejected_by_verification;
+    j["rejected_by_pose_graph"] = c.rejected_by_pose_graph;
+    j["loops"] = c.loops;
+    j["optimisations"] = c.optimisations;
+    const std::size_t bytes = run.loop_closure ? run.loop_closure->memory_bytes() : 0;
+    j["memory_bytes"] = bytes;
+    j["memory_bytes_per_keyframe"] = c.keyframes > 0 ? static_cast<double>(bytes) / c.keyframes : 0.0;
+    j["memory_bytes_per_km"] = path_length_m > 0 ? bytes / (path_length_m / 1000.0) : 0.0;
+    j["loop_closure_seconds"] = run.loop_closure ? run.loop_closure->seconds() : 0.0;
+    j["place_descriptor_seconds"] = run.place_seconds;
+    return j;
+}
 
 }  // namespace
 
@@ -330,12 +355,60 @@ RunReport run_job(const RunRequest& request) {
     }
     report.health = eval::assess_run_health(health_input);
 
+    // Loop closure: the optimised trajectory (every frame corrected with its place keyframe), loops.csv and the
+    // map from the optimised poses, written before summary.json (which counts them).
+    const LoopClosureRun* loops = report.stats.loop_closure.get();
+    std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> loop_lines;
+    if (loops) {
+        std::vector<LoopClosureKeyframe> keyframes;
+        if (loops->loop_closure) keyframes = loops->loop_closure->keyframes();
+        std::size_t hint = 0;
+        const Trajectory& poses = outputs.trajectory();
+        report.optimised.reserve(poses.size());
+        for (std::size_t seq = 0; seq < poses.size(); ++seq)  // one pose per frame, in seq order (on_frame)
+            report.optimised.push_back({poses[seq].stamp_s, correct_pose(keyframes, seq, poses[seq].pose, hint)});
+        auto attempt = [&](auto&& write) {
+            try {
+                write();
+            } catch (const std::exception& e) {
+                output_errors.push_back(e.what());
+            }
+        };
+        attempt([&] { io::write_tum(outputs.path("trajectory.optimized.tum"), report.optimised); });
+        attempt([&] {
+            io::write_kitti(outputs.path("trajectory.optimized.kitti"), report.optimised,
+                            outputs.path("trajectory.optimized.times.txt"));
+        });
+        std::vector<LoopCandidateRecord> records;
+        if (loops->loop_closure) records = loops->loop_closure->candidates();
+        attempt([&] { io::write_loops_csv(outputs.path("loops.csv"), records); });
+        attempt([&] {
+            io::write_points_pcd(outputs.path("map.optimized.pcd"),
+                                 loops->loop_closure ? loops->loop_closure->optimised_map_points()
+                                                     : std::vector<Eigen::Vector2d>{});
+        });
+        std::map<std::uint64_t, Eigen::Vector2d> keyframe_position;
+        for (const LoopClosureKeyframe& k : keyframes) keyframe_position[k.seq] = k.T_world_optimised.translation();
+        for (const LoopCandidateRecord& r : records)
+            if (r.decision == "accepted")
+                loop_lines.emplace_back(keyframe_position[r.verification.candidate_seq],
+                                        keyframe_position[r.verification.query_seq]);
+    }
+
     const Config& effective = report.stats.config_resolved ? report.stats.effective_config : resolved_for_map;
     if (ground_truth && outputs.trajectory().size() >= 2) {
         try {
             report.evaluation = eval::evaluate(outputs.trajectory(), *ground_truth);
         } catch (const std::exception& e) {
             std::fprintf(stderr, "lodestar: warning: evaluation against the ground truth failed: %s\n", e.what());
+        }
+        if (loops && report.optimised.size() >= 2) {
+            try {
+                report.evaluation_optimised = eval::evaluate(report.optimised, *ground_truth);
+            } catch (const std::exception& e) {
+                std::fprintf(stderr, "lodestar: warning: evaluation of the optimised trajectory failed: %s\n",
+                             e.what());
+            }
         }
     }
 
@@ -369,6 +442,9 @@ RunReport run_job(const RunRequest& request) {
     s["peak_memory_bytes"] = io::peak_rss_bytes();
     s["fatal_error"] = report.fatal_error.empty() ? nlohmann::json() : nlohmann::json(report.fatal_error);
     if (report.evaluation) s["evaluation"] = eval::to_json(*report.evaluation);
+    s["loop_closure"] = loops ? loop_closure_json(*loops, health_input.path_length_m)
+                              : nlohmann::json{{"enabled", false}};
+    if (report.evaluation_optimised) s["evaluation_optimized"] = eval::to_json(*report.evaluation_optimised);
     const std::string config_yaml = io::config_to_yaml(effective);
     s["effective_config"] = yaml_to_json(YAML::Load(config_yaml));
 
@@ -380,6 +456,20 @@ RunReport run_job(const RunRequest& request) {
         plot.subtitle = fmt::format("APE {:.2f} m / {:.2f} deg RMSE over {:.0f} m", report.evaluation->ape_translation_m.rmse,
                                     report.evaluation->ape_rotation_deg.rmse,
                                     report.evaluation->ground_truth_path_length_m);
+    }
+    if (loops && !loop_lines.empty()) {
+        // Odometry, optimised trajectory and the accepted loops (the colour by error would hide the comparison).
+        plot.estimate_label = "odometry";
+        plot.estimate_error_m.clear();
+        plot.optimised = report.optimised;
+        plot.loops_world = std::move(loop_lines);
+        if (report.evaluation && report.evaluation_optimised) {
+            plot.T_gt_optimised = report.evaluation_optimised->T_gt_est;
+            plot.subtitle = fmt::format("APE {:.2f} m odometry, {:.2f} m optimised ({} loops) over {:.0f} m",
+                                        report.evaluation->ape_translation_m.rmse,
+                                        report.evaluation_optimised->ape_translation_m.rmse, plot.loops_world.size(),
+                                        report.evaluation->ground_truth_path_length_m);
+        }
     }
     const std::vector<std::string> final_errors =
         outputs.finish(ground_truth ? &*ground_truth : nullptr, std::move(plot), s, config_yaml, output_errors);

@@ -75,6 +75,10 @@ struct RunReport {
     io::SourceCounters source_counters;
     FrameAccounting accounting;
     std::optional<eval::EvaluationReport> evaluation;
+    /// Loop closure on: the odometry corrected by the pose graph, one pose per frame (trajectory.optimized.tum),
+    /// and its evaluation against the ground truth where there is one.
+    Trajectory optimised;
+    std::optional<eval::EvaluationReport> evaluation_optimised;
     nlohmann::json summary;
     std::uint64_t poses_written = 0;
     std::uint64_t frames_csv_rows = 0;  ///< data rows in frames.csv (the header not counted)

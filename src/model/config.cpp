@@ -94,6 +94,16 @@ const char* to_string(SolverType solver) {
 }
 const char* to_string(ContourRcs rcs) { return rcs == ContourRcs::High ? "high" : "low"; }
 
+const char* to_string(PlaceDescriptorKind kind) {
+    return kind == PlaceDescriptorKind::SpectrumRange ? "spectrum-range" : "scan-context";
+}
+
+PlaceDescriptorKind parse_place_descriptor_kind(const std::string& text) {
+    if (text == "spectrum-range") return PlaceDescriptorKind::SpectrumRange;
+    if (text == "scan-context") return PlaceDescriptorKind::ScanContext;
+    throw std::invalid_argument("place descriptor: unknown kind '" + text + "' (spectrum-range|scan-context)");
+}
+
 FeatureMode parse_feature_mode(const std::string& t) {
     if (t == "kstrongest") return FeatureMode::KStrongest;
     if (t == "contour") return FeatureMode::Contour;

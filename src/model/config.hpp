@@ -144,6 +144,90 @@ struct PipelineConfig {
     double map_voxel_m = 0.0;    ///< voxel of map.pcd; 0 = auto: 2 px
 };
 
+// ---- Loop closure (issue 16) ----
+enum class PlaceDescriptorKind { SpectrumRange, ScanContext };
+
+const char* to_string(PlaceDescriptorKind kind);
+/// "spectrum-range" or "scan-context"; throws std::invalid_argument naming the text otherwise.
+PlaceDescriptorKind parse_place_descriptor_kind(const std::string& text);
+
+struct PlaceDescriptorConfig {
+    /// Default from the comparison in docs/loop-closure.md (Scan Context: the wider margin between revisits and
+    /// distractors; the same verified loops).
+    PlaceDescriptorKind kind = PlaceDescriptorKind::ScanContext;
+    int harmonics = 32;            ///< SpectrumRange: |F_k| for k = 1..harmonics of the LodeStar descriptor
+    double range_weight = 1.0;     ///< SpectrumRange: weight of the (unit) range profile against the spectrum
+    int rings = 20;                ///< range rings between min_range_m and max_range_m
+    int sectors = 60;              ///< ScanContext: azimuth sectors (6 degrees)
+    double min_range_m = 150.0;    ///< returns nearer than this are ignored (sea clutter)
+    double max_range_m = 0.0;      ///< 0 = the inscribed radius of the image
+    int return_threshold = 100;    ///< intensity (0..255) at or above which a pixel counts as a return
+};
+
+struct PlaceDatabaseConfig {
+    double min_time_gap_s = 60.0;   ///< a candidate is at least this much older than the query
+    double min_path_gap_m = 150.0;  ///< and at least this far back along the path
+    int candidates = 5;             ///< candidates returned per query, best first
+    int kd_neighbours = 16;         ///< kd-tree neighbours fetched (ScanContext re-ranks among them)
+    double max_place_distance = 0.0;  ///< candidates with a larger place distance are dropped; 0 = keep all
+    int max_surface_points = 1500;  ///< surface points kept per keyframe (evenly subsampled above)
+    int rotation_bins = 720;        ///< bins of the stored LodeStar descriptor (0.5 degree)
+};
+
+struct LoopVerificationConfig {
+    double min_rotation_confidence = 1.5;    ///< peak-to-side-lobe ratio of the descriptor correlation
+    double grid_cell_m = 8.0;                ///< phase-correlation raster cell
+    int grid_cells = 256;                    ///< raster side (cells); power of two
+    double min_inlier_fraction = 0.6;
+    double min_matched_fraction = 0.4;
+    double max_residual_m = 0.0;             ///< 0 = auto: the registration's loss scale
+    double min_information_ratio = 0.05;
+    double max_rotation_disagreement_deg = 5.0;
+    double max_correction_m = 25.0;          ///< correction of the odometry allowed at any path gap
+    double max_drift_fraction = 0.03;        ///< plus this fraction of the path between the two visits
+    double ambiguity_distance_m = 30.0;      ///< passing candidates of one query farther apart: ambiguous
+    double min_sigma_m = 0.3;                ///< covariance floor, translation (registration is optimistic)
+    double min_sigma_deg = 0.3;              ///< covariance floor, rotation
+};
+
+struct PoseGraphConfig {
+    double odometry_sigma_per_m = 0.01;       ///< drift model: translation sigma per metre of edge
+    double odometry_sigma_deg_per_m = 0.002;  ///< drift model: yaw sigma (deg) per metre of edge
+    /// Prior of the switch variables: switching a loop off costs 0.5 / switch_sigma^2 (50 at 0.1), so a loop is
+    /// kept when accommodating it raises the odometry's cost by less than that (see docs/loop-closure.md).
+    double switch_sigma = 0.1;
+    double loop_loss_scale = 10.0;            ///< Cauchy scale of the loop residuals, in sigmas; 0 = no loss
+    double min_switch = 0.5;                  ///< loops switched below this are rejected
+    bool reject_and_resolve = true;
+    int max_iterations = 100;
+};
+
+/// Loop closure (docs/loop-closure.md): place keyframes, candidate retrieval, verification, the pose graph.
+/// The stage parts above are used as they are by src/stages (place_descriptor, place_database,
+/// loop_verification, pose_graph); this adds what the pipeline decides.
+struct LoopClosureConfig {
+    bool enabled = true;               ///< --loop-closure on|off
+    /// A place keyframe every this much path travelled by the odometry (40 m: better than 45-60 m on the
+    /// simulated voyage, docs/loop-closure.md).
+    double keyframe_spacing_m = 40.0;
+    /// A place keyframe whose returns cover less than this fraction of the descriptor's annulus (open sea) is not
+    /// kept: it could only be rejected.
+    double min_return_fraction = 0.002;
+    /// A candidate is a revisit only when the odometry travelled at least this many times the straight-line
+    /// distance between the two keyframes (their odometry positions) to get from one to the other: a keyframe
+    /// further back on a straight passage still overlaps the present but is not a place come back to (it is
+    /// rejected as "not a revisit" without verification). 0 = every candidate is verified.
+    double min_revisit_ratio = 3.0;
+    /// Covariance of an odometry edge between consecutive place keyframes before the pose graph's drift model
+    /// (PoseGraphConfig) is added: the registrations' local fit, composed over the edge.
+    double odometry_sigma_m = 0.05;
+    double odometry_sigma_deg = 0.05;
+    PlaceDescriptorConfig place;
+    PlaceDatabaseConfig database;
+    LoopVerificationConfig verification;
+    PoseGraphConfig pose_graph;
+};
+
 /// Everything, with defaults. `preset` names the radar preset it started from.
 struct Config {
     std::string preset = "simulator";
@@ -153,6 +237,7 @@ struct Config {
     SurfaceConfig surface;
     RegistrationConfig registration;
     PipelineConfig pipeline;
+    LoopClosureConfig loop_closure;
 };
 
 /// A preset for a radar type: "simulator", "pohang", "oxford". Throws std::invalid_argument otherwise.

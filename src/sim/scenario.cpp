@@ -200,6 +200,111 @@ const std::vector<ScenarioSpec>& scenario_specs() {
             c.clutter_range_m = 110;
             s.push_back(c);
         }
+        // ---- Voyages that come back, and one that aliases (loop closure, docs/loop-closure.md) ----
+        {
+            ScenarioSpec c;
+            c.name = "circuit-laps";
+            c.description =
+                "a rounded-square circuit at 4 m/s (four 160 m straights, 90 deg turns at 4 deg/s) around a harbour "
+                "island, driven three times: every place is revisited a lap later; high-RCS contours";
+            c.default_frames = 410;
+            c.contour_rcs = ContourRcs::High;
+            c.speed_min_m_s = 3.8;
+            c.speed_max_m_s = 4.2;
+            c.program = {{40.0, 90.0, 4.0}, {40.0, 90.0, 4.0}, {40.0, 90.0, 4.0}, {40.0, 90.0, 4.0}};
+            c.program_repeats = 3;
+            c.wander_rate_deg_s = 0.05;
+            c.coast = CoastKind::Both;
+            c.channel_min_m = 180;
+            c.channel_max_m = 300;
+            c.breakwaters = 3;
+            c.piers = 5;
+            c.islands = 0;
+            c.rocks = 2;
+            c.moving_ships = 2;
+            c.clutter_db = -26;
+            c.clutter_range_m = 120;
+            s.push_back(c);
+        }
+        {
+            ScenarioSpec c;
+            c.name = "ferry-there-and-back";
+            c.description =
+                "a ferry route along a channel with two bends, a tight U-turn at the far quay and the same route "
+                "back (~160 m to the side, the opposite heading); high-RCS contours";
+            c.default_frames = 280;
+            c.contour_rcs = ContourRcs::High;
+            c.speed_min_m_s = 3.6;
+            c.speed_max_m_s = 4.2;
+            c.program = {{120.0, 20.0, 1.0}, {80.0, -20.0, 1.0}, {40.0, 180.0, 5.75},
+                         {40.0, 20.0, 1.0},  {80.0, -20.0, 1.0}, {120.0, 0.0, 1.0}};
+            c.wander_rate_deg_s = 0.03;
+            c.coast = CoastKind::Both;
+            c.channel_min_m = 260;
+            c.channel_max_m = 380;
+            c.breakwaters = 3;
+            c.piers = 6;
+            c.islands = 0;
+            c.rocks = 2;
+            c.moving_ships = 2;
+            c.clutter_db = -26;
+            c.clutter_range_m = 120;
+            s.push_back(c);
+        }
+        {
+            ScenarioSpec c;
+            c.name = "survey-lawnmower";
+            c.description =
+                "a survey lawn-mower pattern off a coast: four 385 m legs ~130 m apart joined by 180 deg turns, "
+                "each leg beside the previous one; high-RCS contours";
+            c.default_frames = 284;
+            c.contour_rcs = ContourRcs::High;
+            c.speed_min_m_s = 3.3;
+            c.speed_max_m_s = 3.7;
+            c.program = {{110.0, 180.0, 4.0}, {110.0, -180.0, 4.0}, {110.0, 180.0, 4.0}, {110.0, 0.0, 4.0}};
+            c.wander_rate_deg_s = 0.03;
+            c.coast = CoastKind::Both;
+            c.channel_min_m = 250;
+            c.channel_max_m = 400;
+            c.breakwaters = 1;
+            c.piers = 2;
+            c.islands = 1;
+            c.rocks = 4;
+            c.moving_ships = 1;
+            c.anchored_ships = 2;
+            c.hilliness = 0.8;
+            c.clutter_db = -24;
+            c.clutter_range_m = 150;
+            s.push_back(c);
+        }
+        {
+            ScenarioSpec c;
+            c.name = "aliasing-marina";
+            c.description =
+                "perceptual aliasing, never revisiting: a straight, uniform channel lined on both banks by identical "
+                "piers every 150 m (no moored ships, buoys or islands); high-RCS contours";
+            c.default_frames = 300;
+            c.contour_rcs = ContourRcs::High;
+            c.speed_min_m_s = 3.6;
+            c.speed_max_m_s = 4.0;
+            c.turns = 0;
+            c.wander_rate_deg_s = 0.02;
+            c.coast = CoastKind::Both;
+            c.channel_min_m = 280;
+            c.channel_max_m = 280;
+            c.coast_roughness = 0.08;
+            c.pier_spacing_m = 150.0;
+            c.breakwaters = 0;
+            c.islands = 0;
+            c.rocks = 0;
+            c.moving_ships = 0;
+            c.anchored_ships = 0;
+            c.buoy_spacing_m = 0.0;
+            c.hilliness = 0.0;
+            c.clutter_db = -27;
+            c.clutter_range_m = 110;
+            s.push_back(c);
+        }
         return s;
     }();
     return specs;
@@ -237,7 +342,18 @@ Motion::Motion(const ScenarioSpec& spec, std::uint64_t seed, double duration_s) 
     Rng rng(seed, 101);
     // Turn events: raised-cosine yaw-rate bumps (C1 yaw rate), angle = peak * duration / 2.
     std::vector<Turn> turns;
-    if (spec.turns > 0) {
+    if (!spec.program.empty()) {
+        double t = 0.0;
+        for (int r = 0; r < spec.program_repeats; ++r)
+            for (const RouteLeg& leg : spec.program) {
+                t += leg.straight_s;
+                if (leg.turn_deg == 0.0) continue;
+                const double peak = deg_to_rad(leg.turn_rate_deg_s);
+                const double duration = 2.0 * deg_to_rad(std::abs(leg.turn_deg)) / peak;
+                turns.push_back({t, duration, leg.turn_deg > 0 ? peak : -peak});
+                t += duration;
+            }
+    } else if (spec.turns > 0) {
         std::vector<Turn> raw;
         double total = 0.0;
         for (int k = 0; k < spec.turns; ++k) {

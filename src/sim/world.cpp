@@ -132,7 +132,7 @@ World build_world(const ScenarioSpec& spec, std::uint64_t seed, const Motion& mo
     std::vector<double> coarse_scales, coarse_amps;
     for (double scale = 1024.0; scale >= 2.0 * g.cell - 1e-9; scale *= 0.5) {
         coarse_scales.push_back(scale);
-        coarse_amps.push_back(octave_amplitude(scale));
+        coarse_amps.push_back(spec.coast_roughness * octave_amplitude(scale));
     }
     for (int j = 0; j < g.height; ++j) {
         for (int i = 0; i < g.width; ++i) {
@@ -226,7 +226,7 @@ World build_world(const ScenarioSpec& spec, std::uint64_t seed, const Motion& mo
     std::vector<double> fine_scales, fine_amps;
     for (double scale = g.cell; scale >= fine_finest - 1e-9; scale *= 0.5) {
         fine_scales.push_back(scale);
-        fine_amps.push_back(octave_amplitude(scale));
+        fine_amps.push_back(spec.coast_roughness * octave_amplitude(scale));
     }
     for (int iy = 0; iy < world.height; ++iy) {
         const double y = world.origin_y + (iy + 0.5) * world.cell_m;
@@ -323,7 +323,25 @@ World build_world(const ScenarioSpec& spec, std::uint64_t seed, const Motion& mo
         ship.pose = {cx, cy, wrap_angle(yaw)};
         world.objects.push_back(ship);
     };
-    for (int n = 0, tries = 0; n < spec.piers && tries < 80; ++tries) {
+    // Identical piers at a fixed spacing on both banks (perceptual aliasing).
+    if (spec.pier_spacing_m > 0.0) {
+        std::size_t k = 0;
+        for (double s = 0.5 * spec.pier_spacing_m; s < total_arc; s += spec.pier_spacing_m) {
+            while (k + 1 < route.size() && arc[k] < s) ++k;
+            for (double side : {-1.0, 1.0}) {
+                const double shore = shore_distance(k, side);
+                const double water_len = shore - spec.clearance_m - 20.0;
+                if (water_len < 40.0) continue;
+                const double nx = -std::sin(route[k].yaw) * side, ny = std::cos(route[k].yaw) * side;
+                const double dir = std::atan2(-ny, -nx);
+                const double base_x = route[k].x + (shore + 20.0) * nx, base_y = route[k].y + (shore + 20.0) * ny;
+                const double total = water_len + 20.0;
+                fill_rect(base_x + 0.5 * total * std::cos(dir), base_y + 0.5 * total * std::sin(dir), dir, 0.5 * total,
+                          5.0, encode_cell(Material::Concrete, 4.0));
+            }
+        }
+    }
+    for (int n = 0, tries = 0; spec.pier_spacing_m <= 0.0 && n < spec.piers && tries < 80; ++tries) {
         const std::size_t k = static_cast<std::size_t>(rng.uniform() * route.size()) % route.size();
         const double side = rng.sign();
         const double shore = shore_distance(k, side);

@@ -43,6 +43,13 @@ double value_noise(std::uint64_t seed, std::uint64_t stream, double x, double y,
 // ---- Scenarios ----
 enum class CoastKind { Both, OneSide, OutPort };
 
+/// One leg of a programmed route: straight travel, then a turn (raised-cosine yaw rate, as the random turns).
+struct RouteLeg {
+    double straight_s = 0.0;
+    double turn_deg = 0.0;         ///< > 0: to port (counter-clockwise)
+    double turn_rate_deg_s = 4.0;  ///< peak yaw rate of the turn
+};
+
 struct ScenarioSpec {
     std::string name;
     std::string description;
@@ -61,6 +68,10 @@ struct ScenarioSpec {
     double turn_angle_max_deg = 30.0;
     double wander_rate_deg_s = 0.2;
     double spin_rate_deg_s = 0.0;  ///< non-zero: pure rotation in place
+    /// A programmed route instead of the random turns (voyages that come back: a circuit, there and back, a
+    /// survey pattern; docs/loop-closure.md): the legs in order, the whole list `program_repeats` times.
+    std::vector<RouteLeg> program;
+    int program_repeats = 1;
     // World.
     CoastKind coast = CoastKind::Both;
     double channel_min_m = 180.0;  ///< distance from the route to the coast, varies along the route
@@ -77,6 +88,11 @@ struct ScenarioSpec {
     double land_penetration_m = 110.0;  ///< how far inland returns fade out
     double clutter_db = -24.0;          ///< sea clutter mean at the clutter range, dB below saturation
     double clutter_range_m = 150.0;     ///< range up to which clutter is strongest
+    /// Perceptual aliasing (a marina of identical piers): > 0 replaces the random piers by identical ones (the
+    /// same length and width, perpendicular to the route, no moored ships) every this many metres of route on
+    /// both banks.
+    double pier_spacing_m = 0.0;
+    double coast_roughness = 1.0;  ///< factor on the fractal coastline's amplitude (small: straight, uniform banks)
 };
 
 const std::vector<ScenarioSpec>& scenario_specs();

@@ -23,6 +23,11 @@ struct LodestarRotation {
     /// For a partial image with bin times: theta_L_rad is then the yaw change between these mean acquisition
     /// times of the compared azimuths (previous image, this image; `OdometryInput::theta_L_span_s`).
     std::optional<std::pair<double, double>> span_s;
+    /// The mean acquisition times of the compared azimuths (previous image, this image) whenever both carry bin
+    /// times, full revolutions included. For a full revolution theta_L_rad stays the yaw change over the frame
+    /// interval; theta_L_rad (second - first) / dt is then the yaw change between these two times, which a
+    /// changing yaw rate sets apart from the change between the stamps (`OdometryInput::theta_L_times_s`).
+    std::optional<std::pair<double, double>> mean_times_s;
 };
 
 /// `curr` is the current frame's refreshed spectrum for a partial image, else its full spectrum; both carry their

@@ -36,7 +36,9 @@ Eigen::Matrix3d registration_covariance(const RegistrationResult& r, double min_
     const double weight_sum = r.information(0, 0) + r.information(1, 1);  // sum of weights (unit normals)
     const double length = r.information_length_m > 0.0 ? r.information_length_m : 1.0;
     if (weight_sum > 0.0 && std::isfinite(weight_sum)) {
-        const Eigen::Vector3d d(1.0, 1.0, 1.0 / length);
+        // The information is over u = (x, y, L theta); over (x, y, theta) it is D H D with D = diag(1, 1, L)
+        // (d u / d theta = L), so var(theta) = var(L theta) / L^2.
+        const Eigen::Vector3d d(1.0, 1.0, length);
         const Eigen::Matrix3d H = d.asDiagonal() * r.information * d.asDiagonal();
         const double sigma2 = std::max(2.0 * r.final_cost / weight_sum, 0.0);
         Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(H);

@@ -37,21 +37,6 @@
 
 namespace lodestar {
 
-struct LoopVerificationConfig {
-    double min_rotation_confidence = 1.5;    ///< peak-to-side-lobe ratio of the descriptor correlation
-    double grid_cell_m = 8.0;                ///< phase-correlation raster cell
-    int grid_cells = 256;                    ///< raster side (cells); power of two
-    double min_inlier_fraction = 0.6;
-    double min_matched_fraction = 0.4;
-    double max_residual_m = 0.0;             ///< 0 = auto: the registration's loss scale
-    double min_information_ratio = 0.05;
-    double max_rotation_disagreement_deg = 5.0;
-    double max_correction_m = 25.0;          ///< correction of the odometry allowed at any path gap
-    double max_drift_fraction = 0.03;        ///< plus this fraction of the path between the two visits
-    double ambiguity_distance_m = 30.0;      ///< passing candidates of one query farther apart: ambiguous
-    double min_sigma_m = 0.3;                ///< covariance floor, translation (registration is optimistic)
-    double min_sigma_deg = 0.3;              ///< covariance floor, rotation
-};
 
 /// One candidate's verification and the decision, as written to loops.csv.
 struct LoopVerification {
@@ -75,9 +60,10 @@ struct LoopVerification {
 const char* to_string(LoopVerification::Decision decision);
 
 /// Covariance of (x, y, yaw) of a registration's solution: sigma^2 (D H D)^-1 with H the point-to-line
-/// information over (x, y, L theta), D = diag(1, 1, 1/L), sigma^2 the residual variance per unit weight
-/// (2 final_cost / sum of weights), plus the floors min_sigma_m^2, min_sigma_rad^2 on the diagonal. An
-/// ill-conditioned H gives a large (1e6) variance along its weak directions, never a non-finite one.
+/// information over (x, y, L theta), D = diag(1, 1, L) (d(L theta)/d theta = L, so var(theta) = var(L theta) / L^2),
+/// sigma^2 the residual variance per unit weight (2 final_cost / sum of weights), plus the floors min_sigma_m^2,
+/// min_sigma_rad^2 on the diagonal. An ill-conditioned H gives a large (1e6) variance along its weak directions,
+/// never a non-finite one.
 Eigen::Matrix3d registration_covariance(const RegistrationResult& r, double min_sigma_m, double min_sigma_rad);
 
 class LoopVerifier {

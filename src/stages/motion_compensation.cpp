@@ -39,6 +39,13 @@ BodyVelocity velocity_between(const Pose2& T_prev_curr, double dt) {
     return {u.x() / dt, u.y() / dt, theta / dt};
 }
 
+Pose2 sweep_motion(const BodyVelocity& v, double dt) {
+    if (v.yaw_acceleration == 0.0) return integrate(v, dt);
+    BodyVelocity mean = v;
+    mean.yaw_rate = v.yaw_rate + 0.5 * v.yaw_acceleration * dt;
+    return integrate(mean, dt);
+}
+
 std::optional<double> acquisition_time(double azimuth_rad, const AzimuthTimes& times, const RadarMeta& meta,
                                        double stamp_s) {
     if (!times.empty()) {
@@ -68,7 +75,7 @@ PointCloud compensate_motion(const PointCloud& points, const AzimuthTimes& times
         if (!t) continue;
         if (cached_t != std::bit_cast<std::uint64_t>(*t)) {
             // T_stamp_t: the body at the point's time, seen from the body at the stamp.
-            const Pose2 T_stamp_t = integrate(velocity, *t - stamp_s);
+            const Pose2 T_stamp_t = sweep_motion(velocity, *t - stamp_s);
             R_stamp_t = T_stamp_t.rotation();
             t_stamp_t = T_stamp_t.translation();
             cached_t = std::bit_cast<std::uint64_t>(*t);
@@ -90,7 +97,7 @@ std::vector<SurfacePoint> compensate_motion(const std::vector<SurfacePoint>& poi
         if (azimuth < 0.0) azimuth += 2.0 * std::numbers::pi;
         const std::optional<double> t = acquisition_time(azimuth, times, meta, stamp_s);
         if (!t) continue;
-        const Pose2 T_stamp_t = integrate(velocity, *t - stamp_s);
+        const Pose2 T_stamp_t = sweep_motion(velocity, *t - stamp_s);
         const Eigen::Matrix2d R = T_stamp_t.rotation();
         p.mean = T_stamp_t * p.mean;
         p.normal = R * p.normal;

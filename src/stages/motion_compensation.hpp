@@ -14,6 +14,10 @@ struct BodyVelocity {
     double vx = 0.0;
     double vy = 0.0;
     double yaw_rate = 0.0;
+    /// Change of the yaw rate, rad/s^2, for de-skewing only: over a sweep the body turns by yaw_rate dt +
+    /// yaw_acceleration dt^2 / 2 (dt from the stamp, negative in the past), so a turn that starts, ends or
+    /// reverses within a revolution is followed. integrate() and velocity_between() ignore it (constant velocity).
+    double yaw_acceleration = 0.0;
 };
 
 /// T_b0_b1 after moving for dt seconds at constant body velocity (the SE(2) exponential). dt may be negative.
@@ -22,6 +26,11 @@ Pose2 integrate(const BodyVelocity& velocity, double dt_s);
 /// The constant body velocity that moves by T_prev_curr in dt seconds (the SE(2) logarithm / dt). dt > 0.
 BodyVelocity velocity_between(const Pose2& T_prev_curr, double dt_s);
 
+/// T_stamp_t: the body at `stamp + dt_s` seen from the body at the stamp, for de-skewing: the SE(2) exponential of
+/// the velocity with the mean yaw rate over [stamp + dt, stamp] (yaw_rate + yaw_acceleration dt / 2), so the yaw
+/// is yaw_rate dt + yaw_acceleration dt^2 / 2. Equals integrate() without acceleration.
+Pose2 sweep_motion(const BodyVelocity& velocity, double dt_s);
+
 /// Acquisition time of a point at an azimuth: from the per-sector times when known (and not NaN), otherwise
 /// from a uniform clockwise sweep of `meta.rotation_period_s` that ends at `stamp_s` at the bow, i.e.
 /// t = stamp - period * azimuth / (2 pi). Empty when neither is known.
@@ -29,7 +38,7 @@ std::optional<double> acquisition_time(double azimuth_rad, const AzimuthTimes& t
                                        double stamp_s);
 
 /// Moves each point from the body frame at its acquisition time to the body frame at `stamp_s`, assuming
-/// `velocity` over the sweep (azimuth and range follow the new position). Points whose time is unknown are
+/// `velocity` over the sweep (sweep_motion) (azimuth and range follow the new position). Points whose time is unknown are
 /// left as they are. Thread-safe (pure function).
 PointCloud compensate_motion(const PointCloud& points, const AzimuthTimes& times, const RadarMeta& meta,
                              double stamp_s, const BodyVelocity& velocity);

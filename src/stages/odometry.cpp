@@ -31,12 +31,19 @@ Odometry::Odometry(const Config& resolved)
         throw std::invalid_argument("Odometry: configuration not resolved (call resolve() with the radar metadata)");
 }
 
-Odometry::Prior Odometry::predict(double stamp_s, const std::optional<double>& theta_L_rad) const {
+Odometry::Prior Odometry::predict(double stamp_s, const std::optional<double>& theta_L_rad,
+                                  const std::optional<YawPrediction>& yaw) const {
     Prior prior;
     prior.dt_s = std::isfinite(stamp_s - last_stamp_s_) ? std::max(stamp_s - last_stamp_s_, 0.0) : 0.0;
     // Constant velocity per second, so irregular frame times scale the motion.
     Pose2 T_prev_curr = config_.registration.constant_velocity_prior ? integrate(velocity_, prior.dt_s) : Pose2{};
-    if (theta_L_rad) {
+    if (yaw) {
+        // Eq. 3 with the LodeStar rotation carried from the mean acquisition times to the stamps (predict_yaw).
+        T_prev_curr.yaw = wrap_angle(yaw->theta_rad);
+        prior.used_lodestar = true;
+        prior.theta_L_rad = yaw->theta_rad;
+        prior.sweep_yaw_rate = std::make_pair(yaw->yaw_rate, yaw->yaw_acceleration);
+    } else if (theta_L_rad) {
         // Eq. 3: the cloud is rotated by theta_L before registration, i.e. the initial yaw is yaw_prev + theta_L.
         T_prev_curr.yaw = wrap_angle(*theta_L_rad);
         prior.used_lodestar = true;
@@ -49,7 +56,12 @@ Odometry::Prior Odometry::predict(double stamp_s, const std::optional<double>& t
 BodyVelocity Odometry::compensation_velocity(const Prior& prior) const {
     BodyVelocity v = velocity_;
     // The LodeStar rotation is measured on this very frame; it is a better yaw rate than the previous motion.
-    if (prior.used_lodestar && prior.dt_s > 0.0) v.yaw_rate = prior.theta_L_rad / prior.dt_s;
+    if (prior.sweep_yaw_rate) {
+        v.yaw_rate = prior.sweep_yaw_rate->first;
+        v.yaw_acceleration = prior.sweep_yaw_rate->second;
+    } else if (prior.used_lodestar && prior.dt_s > 0.0) {
+        v.yaw_rate = prior.theta_L_rad / prior.dt_s;
+    }
     return v;
 }
 
@@ -63,9 +75,14 @@ static bool velocities_differ(const BodyVelocity& a, const BodyVelocity& b, cons
            std::abs(rad_to_deg(a.yaw_rate - b.yaw_rate)) > yaw_rate_threshold;
 }
 
-/// Mean of (stamp - acquisition time) over the surface points' azimuths; NaN when no time is known.
-static double mean_acquisition_age(const OdometryInput& in, const std::vector<SurfacePoint>& surface) {
-    double sum = 0.0;
+/// Mean of (stamp - acquisition time) and of its square over the surface points' azimuths; NaN when no time
+/// is known.
+struct AcquisitionAges {
+    double mean = 0.0;
+    double mean_square = 0.0;
+};
+static AcquisitionAges acquisition_ages(const OdometryInput& in, const std::vector<SurfacePoint>& surface) {
+    double sum = 0.0, sum2 = 0.0;
     std::size_t count = 0;
     for (const SurfacePoint& p : surface) {
         double azimuth = std::atan2(p.mean.y(), p.mean.x());
@@ -73,35 +90,78 @@ static double mean_acquisition_age(const OdometryInput& in, const std::vector<Su
         const std::optional<double> t = acquisition_time(azimuth, in.azimuth_times, in.meta, in.stamp_s);
         if (!t || !std::isfinite(*t)) continue;
         sum += in.stamp_s - *t;
+        sum2 += (in.stamp_s - *t) * (in.stamp_s - *t);
         ++count;
     }
-    return count > 0 ? sum / static_cast<double>(count) : std::numeric_limits<double>::quiet_NaN();
+    const double nan = std::numeric_limits<double>::quiet_NaN();
+    if (count == 0) return {nan, nan};
+    return {sum / static_cast<double>(count), sum2 / static_cast<double>(count)};
+}
+
+/// The yaw of the de-skew model at `age` seconds before the stamp, relative to the stamp (sweep_motion).
+static double deskew_yaw_offset(const BodyVelocity& v, double age_s, double age_square_s2) {
+    return -v.yaw_rate * age_s + 0.5 * v.yaw_acceleration * age_square_s2;
 }
 
 Odometry::MidSweepYaw Odometry::mid_sweep_yaw(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
                                               const BodyVelocity& used, const Pose2& T_world_body) const {
-    const double age = mean_acquisition_age(in, surface);
-    if (!std::isfinite(age) || yaw_history_.empty()) return {};
+    const AcquisitionAges ages = acquisition_ages(in, surface);
+    if (!std::isfinite(ages.mean) || yaw_history_.empty()) return {};
     const double unwrapped = yaw_history_.back().second + wrap_angle(T_world_body.yaw - last_pose_.yaw);
-    return {in.stamp_s - age, unwrapped - used.yaw_rate * age, true};
+    return {in.stamp_s - ages.mean, unwrapped + deskew_yaw_offset(used, ages.mean, ages.mean_square), true};
 }
 
-std::optional<double> Odometry::sweep_yaw_rate(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
-                                               const BodyVelocity& used, const Pose2& T_world_body) const {
+std::optional<std::pair<double, double>> Odometry::sweep_yaw_rate(const OdometryInput& in,
+                                                                  const std::vector<SurfacePoint>& surface,
+                                                                  const BodyVelocity& used,
+                                                                  const Pose2& T_world_body) const {
     if (mid_history_.empty()) return std::nullopt;
     const MidSweepYaw now = mid_sweep_yaw(in, surface, used, T_world_body);
     if (!now.valid) return std::nullopt;
     const auto& [t1, y1] = mid_history_.back();
     if (!(now.t_s - t1 > 0.0)) return std::nullopt;
     const double secant = (now.yaw - y1) / (now.t_s - t1);
-    if (mid_history_.size() < 2) return secant;
-    // The derivative at now.t_s of the parabola through the last three mid-sweep yaws: a constant-rate sweep
-    // de-skewed with the mean rate over it.
+    if (mid_history_.size() < 2) return std::make_pair(secant, 0.0);
+    // The parabola through the last three mid-sweep yaws: its rate at now.t_s, carried to the stamp with its
+    // curvature, and its yaw acceleration, so that a sweep whose rate changes is de-skewed along the parabola.
     const auto& [t0, y0] = mid_history_[mid_history_.size() - 2];
-    if (!(t1 - t0 > 0.0)) return secant;
+    if (!(t1 - t0 > 0.0)) return std::make_pair(secant, 0.0);
     const double previous_secant = (y1 - y0) / (t1 - t0);
     const double curvature = (secant - previous_secant) / (now.t_s - t0);  // = y''/2
-    return secant + curvature * (now.t_s - t1);
+    const double mid_rate = secant + curvature * (now.t_s - t1);
+    return std::make_pair(mid_rate + 2.0 * curvature * (in.stamp_s - now.t_s), 2.0 * curvature);
+}
+
+std::optional<std::pair<double, double>> Odometry::lodestar_rate(const OdometryInput& in) const {
+    if (!in.theta_L_rad || !in.theta_L_times_s || in.theta_L_span_s || in.refreshed_fraction < 1.0) return std::nullopt;
+    const auto& [from_s, to_s] = *in.theta_L_times_s;
+    const double dt = in.stamp_s - last_stamp_s_;
+    if (!(std::isfinite(from_s) && std::isfinite(to_s) && to_s > from_s && dt > 0.0)) return std::nullopt;
+    // theta_L is scaled to the frame interval; over the skew-corrected span (to - from) it is theta_L (to - from) / dt.
+    return std::make_pair(0.5 * (from_s + to_s), *in.theta_L_rad / dt);
+}
+
+std::optional<Odometry::YawPrediction> Odometry::predict_yaw(const OdometryInput& in) const {
+    const std::optional<std::pair<double, double>> rate = lodestar_rate(in);
+    if (!rate || !last_deskew_ || yaw_history_.empty()) return std::nullopt;
+    const auto& [from_s, to_s] = *in.theta_L_times_s;
+    // This frame's yaw at the second time: the previous frame's yaw at the first time (its de-skew model) plus
+    // the rotation between the two times.
+    const double last_yaw = yaw_history_.back().second;
+    const double back = last_stamp_s_ - from_s;
+    const double yaw_to = last_yaw + deskew_yaw_offset(*last_deskew_, back, back * back) + rate->second * (to_s - from_s);
+    // The yaw acceleration from the previous frame's LodeStar rate (each is the mean rate over its span, i.e.
+    // the rate at the span's middle). Measured by the descriptor alone, it carries no registration error back.
+    double acceleration = 0.0;
+    if (last_lodestar_rate_ && rate->first - last_lodestar_rate_->first > 0.0)
+        acceleration = (rate->second - last_lodestar_rate_->second) / (rate->first - last_lodestar_rate_->first);
+    const double rate_to = rate->second + acceleration * (to_s - rate->first);
+    const double h = in.stamp_s - to_s;
+    YawPrediction p;
+    p.theta_rad = yaw_to + rate_to * h + 0.5 * acceleration * h * h - last_yaw;
+    p.yaw_rate = rate_to + acceleration * h;
+    p.yaw_acceleration = acceleration;
+    return p;
 }
 
 Odometry::FrameFit Odometry::fit(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
@@ -113,7 +173,8 @@ Odometry::FrameFit Odometry::fit(const OdometryInput& in, const std::vector<Surf
                          : surface_raw;
     if (!initialised_) return f;
     ++registrations_;
-    f.registration = register_scan(f.surface, submap_, guess, config_.registration, extra_radius_m, refine, parallel_);
+    f.registration = register_scan(f.surface, submap_, guess, config_.registration, extra_radius_m, refine, parallel_,
+                                   &association_workspace_);
     return f;
 }
 
@@ -131,13 +192,20 @@ void Odometry::refine_compensation(const OdometryInput& in, const std::vector<Su
     // sign, and re-de-skewing with it makes the yaw error alternate from frame to frame.
     // Full revolutions only: a partial scan's LodeStar span handling has its own yaw model.
     const bool full = in.refreshed_fraction >= 1.0;
-    const std::optional<double> history_rate =
+    const std::optional<std::pair<double, double>> history_rate =
         full ? sweep_yaw_rate(in, f.surface, used, f.registration.T_world_body) : std::nullopt;
-    if (history_rate) measured.yaw_rate = *history_rate;
+    if (history_rate) {
+        measured.yaw_rate = history_rate->first;
+        measured.yaw_acceleration = history_rate->second;
+    }
     // (A rate measured within the sweep itself, by registering its earlier and later halves apart, was tried and
     // dropped: external-sim harbour-steep-turns 7.39 m / 1.04 deg without it, 10.90 m / 1.70 deg with it; the
     // real 4G capture in a +-20 deg zigzag 0.36 deg RMS without, 0.61 with; constant 3 deg/s 0.23 against 0.18.)
-    if (!velocities_differ(measured, used, config_.registration)) return;
+    // An acceleration difference changes the rate by its product with the half sweep (about half the interval).
+    const bool acceleration_differs =
+        std::abs(rad_to_deg(measured.yaw_acceleration - used.yaw_acceleration)) * 0.5 * prior.dt_s >
+        config_.registration.deskew_refine_yaw_rate_deg_s;
+    if (!acceleration_differs && !velocities_differ(measured, used, config_.registration)) return;
     if (in.refreshed_fraction < 1.0 && !velocities_differ(measured, used, config_.registration, true)) return;
     FrameFit refined = fit(in, surface_raw, measured, f.registration.T_world_body, 0.0, true);
     if (refined.registration.success) f = std::move(refined);
@@ -189,14 +257,13 @@ void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePo
         const bool turning = std::abs(rad_to_deg(first_move.yaw)) > config_.registration.first_keyframe_deskew_min_deg &&
                              first_move.distance() < config_.registration.first_keyframe_deskew_max_move_m;
         for (int pass = 0; pass < (turning ? 2 : 0); ++pass) {
-            submap_.replace_oldest(
-                compensate_motion(first_surface_raw_, first.azimuth_times, first.meta, first.stamp_s, v));
+            deskew_first_keyframe(v);
             // From the prior (LodeStar's rotation) first: the wide-gate registration against the skewed keyframe
             // may have walked off.
             FrameFit g = fit(in, surface_raw, v, pass == 0 ? prior.T_world_body : f.registration.T_world_body, 0.0,
                              false);
             if (!g.registration.success) {
-                submap_.replace_oldest(first_surface_raw_);
+                restore_first_keyframe();
                 refine_compensation(in, surface_raw, prior, compensation_velocity(prior), f);
                 return;
             }
@@ -206,18 +273,35 @@ void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePo
             if (!velocities_differ(measured, v, config_.registration)) break;
             v = measured;
         }
-        if (!turning) refine_compensation(in, surface_raw, prior, compensation_velocity(prior), f);
+        if (!turning) {
+            // Registered raw against raw, the motion is the frame's where the two skews cancel; re-de-skewing this
+            // sweep alone against the still raw keyframe brings the keyframe's skew back (Oxford sample: a first
+            // step of 1.86 m where the raw pair gives 2.31 and the ground truth 2.40). So de-skew both with the
+            // registered velocity and refine from the solution; keep that when its correspondences are at least
+            // as consistent. Where they are not (a first motion far from the zero prior, so the raw pair did not
+            // cancel), de-skew this sweep alone as any other frame.
+            const BodyVelocity measured =
+                velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s);
+            if (!velocities_differ(measured, v, config_.registration)) return;
+            deskew_first_keyframe(measured);
+            FrameFit both = fit(in, surface_raw, measured, f.registration.T_world_body, 0.0, true);
+            if (both.registration.success && both.registration.inlier_fraction >= f.registration.inlier_fraction) {
+                f = std::move(both);
+                return;
+            }
+            restore_first_keyframe();
+            refine_compensation(in, surface_raw, prior, v, f);
+        }
         return;
     }
     const BodyVelocity v = velocity_between(last_pose_.inverse() * f.registration.T_world_body, span);
-    submap_.replace_oldest(
-        compensate_motion(first_surface_raw_, first.azimuth_times, first.meta, first.stamp_s, v));
+    deskew_first_keyframe(v);
     FrameFit g = fit(in, surface_raw, v, last_pose_ * integrate(v, prior.dt_s), 0.0, false);
     if (g.registration.success) {
         refine_compensation(in, surface_raw, prior, v, g);
         f = std::move(g);
     } else {
-        submap_.replace_oldest(first_surface_raw_);
+        restore_first_keyframe();
     }
 }
 
@@ -234,7 +318,10 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
         if (std::abs(*theta_L - predicted) > deg_to_rad(config_.registration.max_yaw_acceleration_deg_s2) * std::max(dt * dt, 0.25))
             theta_L.reset();
     }
-    const Prior prior = predict(in.stamp_s, theta_L);
+    const std::optional<YawPrediction> yaw_prediction =
+        theta_L && !in.theta_L_span_s ? predict_yaw(in) : std::nullopt;
+    const Prior prior = predict(in.stamp_s, theta_L, yaw_prediction);
+    last_lodestar_rate_ = lodestar_rate(in);
     const bool timing_known = !in.azimuth_times.empty() || in.meta.rotation_period_s > 0.0;
     const bool compensate = initialised_ && config_.registration.motion_compensation && timing_known;
     const std::optional<BodyVelocity> velocity =
@@ -296,12 +383,12 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     MidSweepYaw mid;
     if (out.status != OdometryOutput::Status::Failed && f.velocity)
         mid = mid_sweep_yaw(in, f.surface, *f.velocity, out.T_world_body);
-    const std::optional<MidSweepYaw> first_mid =
-        (first_input_ && mid.valid && f.velocity)
-            ? std::optional<MidSweepYaw>(MidSweepYaw{first_input_->stamp_s - mean_acquisition_age(*first_input_, first_surface_raw_),
-                                                     -f.velocity->yaw_rate * mean_acquisition_age(*first_input_, first_surface_raw_),
-                                                     true})
-            : std::nullopt;
+    std::optional<MidSweepYaw> first_mid;
+    if (first_input_ && mid.valid && f.velocity) {
+        const AcquisitionAges first_ages = acquisition_ages(*first_input_, first_surface_raw_);
+        first_mid = MidSweepYaw{first_input_->stamp_s - first_ages.mean,
+                                deskew_yaw_offset(*f.velocity, first_ages.mean, first_ages.mean_square), true};
+    }
     accept(out, prior, in.refreshed_fraction);
     if (!mid.valid) {
         mid_history_.clear();
@@ -331,6 +418,8 @@ OdometryOutput Odometry::first_frame(const OdometryInput& in, const std::vector<
     }
     initialised_ = true;
     velocity_known_ = false;
+    last_deskew_.reset();
+    last_lodestar_rate_.reset();
     last_pose_ = Pose2{};
     last_stamp_s_ = in.stamp_s;
     yaw_history_.assign(1, {in.stamp_s, 0.0});
@@ -404,6 +493,7 @@ void Odometry::accept(const OdometryOutput& out, const Prior& prior, double refr
                              : yaw_history_.back().second + wrap_angle(out.T_world_body.yaw - last_pose_.yaw);
     yaw_history_.emplace_back(out.stamp_s, unwrapped);
     while (yaw_history_.size() > 16) yaw_history_.pop_front();
+    last_deskew_ = out.status == OdometryOutput::Status::Failed ? std::nullopt : out.deskew_velocity;
     if (out.status == OdometryOutput::Status::Failed) {
         velocity_known_ = false;  // the next frame gates wide: the prior may be off
     } else if (prior.dt_s > 0.0) {
@@ -435,12 +525,17 @@ void Odometry::accept(const OdometryOutput& out, const Prior& prior, double refr
 }
 
 void Odometry::compensate_first_keyframe(const BodyVelocity& velocity) {
-    const OdometryInput& in = *first_input_;
-    if (submap_.first_pose().distance() == 0.0 && submap_.first_pose().yaw == 0.0)
-        submap_.replace_oldest(compensate_motion(first_surface_raw_, in.azimuth_times, in.meta, in.stamp_s, velocity));
+    if (submap_.first_pose().distance() == 0.0 && submap_.first_pose().yaw == 0.0) deskew_first_keyframe(velocity);
     first_input_.reset();
     first_surface_raw_.clear();
 }
+
+void Odometry::deskew_first_keyframe(const BodyVelocity& velocity) {
+    const OdometryInput& first = *first_input_;
+    submap_.replace_oldest(compensate_motion(first_surface_raw_, first.azimuth_times, first.meta, first.stamp_s, velocity));
+}
+
+void Odometry::restore_first_keyframe() { submap_.replace_oldest(first_surface_raw_); }
 
 void Odometry::remember(RecentScan scan) {
     recent_.push_back(std::move(scan));
@@ -476,6 +571,7 @@ OdometryOutput Odometry::skip(std::uint64_t seq, double stamp_s, std::string rea
     out.message = std::move(reason);
     if (!initialised_) return out;  // nothing to predict from: the next good frame becomes the origin
     const Prior prior = predict(stamp_s, std::nullopt);
+    last_lodestar_rate_.reset();
     out.T_world_body = prior.T_world_body;
     out.theta_P_rad = wrap_angle(out.T_world_body.yaw - last_pose_.yaw);
     // A frame lost upstream does not end a run of partial scans.

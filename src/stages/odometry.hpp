@@ -36,6 +36,13 @@ struct OdometryInput {
     /// `->second` (this image), one revolution apart. The odometry anchors it on its own yaw history at the
     /// first time and extrapolates from the second time to the stamp with the current yaw rate.
     std::optional<std::pair<double, double>> theta_L_span_s;
+    /// A full-revolution image: the mean acquisition times of the azimuths that theta_L compared (previous image,
+    /// this image; LodestarRotation::mean_times_s). theta_L_rad is the yaw change prev -> curr as if the yaw rate
+    /// were constant; while it changes (a turn starting, ending or reversing) the peak measures the change between
+    /// these two times, which lags the stamps by about half a revolution (a lag of yaw acceleration x T^2 / 2 in
+    /// the yaw change, 6 deg in a +-20 deg zigzag of period 20 s). The odometry then predicts the yaw at the stamp
+    /// from this change anchored on its mid-sweep yaw history, with the yaw acceleration (see predict_yaw).
+    std::optional<std::pair<double, double>> theta_L_times_s;
     /// The oriented surface points of `points` as acquired (not de-skewed), when the caller computed them
     /// (the pipeline does, in parallel): `compute_surface_points(points, config.surface)`. Empty: the odometry
     /// computes them. De-skewing is applied to the surface points (see compensate_motion).
@@ -118,7 +125,23 @@ private:
         double dt_s = 0.0;
         bool used_lodestar = false;
         double theta_L_rad = 0.0;
+        /// The yaw rate at the stamp and the yaw acceleration over the sweep, when predict_yaw made theta_L.
+        std::optional<std::pair<double, double>> sweep_yaw_rate;
     };
+    /// The yaw change prev -> curr, the yaw rate at the stamp and the yaw acceleration of a full revolution from
+    /// its LodeStar rotation between mean acquisition times (OdometryInput::theta_L_times_s): the mid-sweep yaw
+    /// of this frame is the previous frame's yaw at the first time (its de-skew model) plus the rotation, and a
+    /// parabola through the previous mid-sweep yaws and this one carries it to the stamp. Empty without a
+    /// de-skewed previous frame or mid-sweep history.
+    struct YawPrediction {
+        double theta_rad = 0.0;
+        double yaw_rate = 0.0;
+        double yaw_acceleration = 0.0;
+    };
+    std::optional<YawPrediction> predict_yaw(const OdometryInput& in) const;
+    /// A full revolution's LodeStar yaw rate between its mean acquisition times, as (the middle of those times,
+    /// rate); empty without theta_L_times_s.
+    std::optional<std::pair<double, double>> lodestar_rate(const OdometryInput& in) const;
     /// A frame's (de-skewed) surface points and their registration from a guess.
     struct FrameFit {
         std::optional<BodyVelocity> velocity;  ///< the de-skewing velocity, empty: not de-skewed
@@ -130,7 +153,8 @@ private:
     FrameFit fit(const OdometryInput& in, const std::vector<SurfacePoint>& surface_raw,
                  const std::optional<BodyVelocity>& velocity, const Pose2& guess, double extra_radius_m,
                  bool refine) const;
-    Prior predict(double stamp_s, const std::optional<double>& theta_L_rad) const;
+    Prior predict(double stamp_s, const std::optional<double>& theta_L_rad,
+                  const std::optional<YawPrediction>& yaw = std::nullopt) const;
     BodyVelocity compensation_velocity(const Prior& prior) const;
     OdometryOutput first_frame(const OdometryInput& in, const std::vector<SurfacePoint>& surface);
     /// Registration outcome -> status and pose; checks motion plausibility.
@@ -143,6 +167,10 @@ private:
     /// Once the first motion is known, re-makes the first keyframe with motion compensation (it was taken
     /// before any velocity estimate, so its sweep is distorted).
     void compensate_first_keyframe(const BodyVelocity& velocity);
+    /// The first keyframe in the submap de-skewed with `velocity` (deskew_first_keyframe) or as acquired again
+    /// (restore_first_keyframe), while the first motion is being found.
+    void deskew_first_keyframe(const BodyVelocity& velocity);
+    void restore_first_keyframe();
     /// The first motion: the first keyframe is not de-skewed yet, so the registration measured the motion
     /// between the two acquisitions of the matched azimuths, which for a partial scan are one revolution apart,
     /// not one frame. Takes the velocity as that motion over the mean acquisition span, de-skews the first
@@ -165,8 +193,9 @@ private:
     MidSweepYaw mid_sweep_yaw(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
                               const BodyVelocity& used, const Pose2& T_world_body) const;
     /// The yaw rate at this frame's mid-sweep time from the mid-sweep yaws of the previous frames and this one
-    /// (secant with one, parabola with two); empty without a history.
-    std::optional<double> sweep_yaw_rate(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
+    /// (secant with one, parabola with two), as (rate at the stamp, yaw acceleration): the parabola's rate at
+    /// the mid-sweep time carried to the stamp with its curvature; empty without a history.
+    std::optional<std::pair<double, double>> sweep_yaw_rate(const OdometryInput& in, const std::vector<SurfacePoint>& surface,
                                          const BodyVelocity& used, const Pose2& T_world_body) const;
 
     /// A registered scan's points in the world frame and the fraction of the circle it covers.
@@ -219,8 +248,12 @@ private:
     double last_stamp_s_ = 0.0;
     double last_dt_s_ = 0.0;
     BodyVelocity velocity_;
+    std::optional<std::pair<double, double>> last_lodestar_rate_;  ///< the previous frame's lodestar_rate
+    std::optional<BodyVelocity> last_deskew_;  ///< the previous frame's de-skew velocity (empty: not de-skewed)
     mutable int registrations_ = 0;  ///< registrations run for the frame in process()
     ParallelFor parallel_;
+    /// The association's buffers, kept from one registration to the next (no result depends on them).
+    mutable AssociationWorkspace association_workspace_;
 };
 
 }  // namespace lodestar

@@ -24,15 +24,6 @@
 
 namespace lodestar {
 
-struct PlaceDatabaseConfig {
-    double min_time_gap_s = 60.0;   ///< a candidate is at least this much older than the query
-    double min_path_gap_m = 150.0;  ///< and at least this far back along the path
-    int candidates = 5;             ///< candidates returned per query, best first
-    int kd_neighbours = 16;         ///< kd-tree neighbours fetched (ScanContext re-ranks among them)
-    double max_place_distance = 0.0;  ///< candidates with a larger place distance are dropped; 0 = keep all
-    int max_surface_points = 1500;  ///< surface points kept per keyframe (evenly subsampled above)
-    int rotation_bins = 720;        ///< bins of the stored LodeStar descriptor (0.5 degree)
-};
 
 /// A surface point stored compactly (32 bytes), body frame of its keyframe.
 struct CompactSurfacePoint {

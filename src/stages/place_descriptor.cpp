@@ -21,16 +21,6 @@ void normalise(float* v, int n) {
 
 }  // namespace
 
-const char* to_string(PlaceDescriptorKind kind) {
-    return kind == PlaceDescriptorKind::SpectrumRange ? "spectrum-range" : "scan-context";
-}
-
-PlaceDescriptorKind parse_place_descriptor_kind(const std::string& text) {
-    if (text == "spectrum-range") return PlaceDescriptorKind::SpectrumRange;
-    if (text == "scan-context") return PlaceDescriptorKind::ScanContext;
-    throw std::invalid_argument("place descriptor: unknown kind '" + text + "' (spectrum-range|scan-context)");
-}
-
 PlaceDescriptorExtractor::PlaceDescriptorExtractor(const RadarMeta& meta, const PlaceDescriptorConfig& config)
     : meta_(meta), config_(config) {
     if (!(meta.resolution_m_per_px > 0.0) || meta.image_size_px <= 0)

@@ -27,29 +27,13 @@
 
 #include <opencv2/core.hpp>
 
+#include "model/config.hpp"
 #include "model/frame.hpp"
 #include "stages/descriptor.hpp"
 
 namespace lodestar {
 
-enum class PlaceDescriptorKind { SpectrumRange, ScanContext };
-
-const char* to_string(PlaceDescriptorKind kind);
-/// "spectrum-range" or "scan-context"; throws std::invalid_argument naming the text otherwise.
-PlaceDescriptorKind parse_place_descriptor_kind(const std::string& text);
-
-struct PlaceDescriptorConfig {
-    /// Default from the comparison in docs/loop-closure.md (Scan Context: the wider margin between revisits and
-    /// distractors; the same verified loops).
-    PlaceDescriptorKind kind = PlaceDescriptorKind::ScanContext;
-    int harmonics = 32;            ///< SpectrumRange: |F_k| for k = 1..harmonics of the LodeStar descriptor
-    double range_weight = 1.0;     ///< SpectrumRange: weight of the (unit) range profile against the spectrum
-    int rings = 20;                ///< range rings between min_range_m and max_range_m
-    int sectors = 60;              ///< ScanContext: azimuth sectors (6 degrees)
-    double min_range_m = 150.0;    ///< returns nearer than this are ignored (sea clutter)
-    double max_range_m = 0.0;      ///< 0 = the inscribed radius of the image
-    int return_threshold = 100;    ///< intensity (0..255) at or above which a pixel counts as a return
-};
+// PlaceDescriptorKind and PlaceDescriptorConfig are in model/config.hpp (the configuration aggregate).
 
 struct PlaceDescriptor {
     PlaceDescriptorKind kind = PlaceDescriptorKind::SpectrumRange;

@@ -92,57 +92,43 @@ private:
     int sectors_;
     std::vector<std::uint16_t> sector_;
 };
+/// `c` advanced past the runs of eight zero pixels that start there: it stops at the first 8-pixel word holding a
+/// return, or where fewer than eight pixels remain. Marine radar images are mostly zero, so the stages skip empty
+/// runs a word at a time.
+inline int skip_empty_words(const std::uint8_t* row, int c, int cols) {
+    while (c + 8 <= cols) {
+        std::uint64_t word;
+        std::memcpy(&word, row + c, sizeof(word));
+        if (word != 0) break;
+        c += 8;
+    }
+    return c;
+}
 
 /// Calls fn(row, col, value) for every non-zero pixel of a CV_8UC1 image, in row-major order, skipping empty runs
-/// eight pixels at a time: marine radar images are mostly zero, so the stages touch only the returns.
+/// eight pixels at a time, so the stages touch only the returns.
 template <typename Fn>
 inline void for_each_return(const cv::Mat& image, Fn&& fn) {
     const int rows = image.rows, cols = image.cols;
     for (int r = 0; r < rows; ++r) {
         const std::uint8_t* row = image.ptr<std::uint8_t>(r);
-        int c = 0;
-        while (c < cols) {
-            if (c + 8 <= cols) {
-                std::uint64_t word;
-                std::memcpy(&word, row + c, sizeof(word));
-                if (word == 0) {
-                    c += 8;
-                    continue;
-                }
-            }
+        for (int c = skip_empty_words(row, 0, cols); c < cols; c = skip_empty_words(row, c + 1, cols))
             if (row[c] != 0) fn(r, c, static_cast<unsigned>(row[c]));
-            ++c;
-        }
     }
 }
 
 /// Lists the non-zero pixels of one image row of `cols` pixels, left to right: their columns and values go to
 /// `out_cols` and `out_values` (room for `cols` entries each); returns how many. Empty runs are skipped eight
-/// pixels at a time, as in for_each_return.
+/// pixels at a time, as in for_each_return; a word with returns is listed without branches.
 inline int list_row_returns(const std::uint8_t* row, int cols, std::uint32_t* out_cols, std::uint8_t* out_values) {
     int n = 0;
-    int c = 0;
-    while (c < cols) {
-        if (c + 8 <= cols) {
-            std::uint64_t word;
-            std::memcpy(&word, row + c, sizeof(word));
-            if (word == 0) {
-                c += 8;
-                continue;
-            }
-            for (int e = c + 8; c < e; ++c) {
-                out_cols[n] = static_cast<std::uint32_t>(c);
-                out_values[n] = row[c];
-                n += row[c] != 0;
-            }
-            continue;
-        }
-        if (row[c] != 0) {
+    for (int c = skip_empty_words(row, 0, cols); c < cols; c = skip_empty_words(row, c, cols)) {
+        const int end = c + 8 <= cols ? c + 8 : c + 1;
+        for (; c < end; ++c) {
             out_cols[n] = static_cast<std::uint32_t>(c);
             out_values[n] = row[c];
-            ++n;
+            n += row[c] != 0;
         }
-        ++c;
     }
     return n;
 }

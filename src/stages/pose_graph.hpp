@@ -22,21 +22,11 @@
 #include <string>
 #include <vector>
 
+#include "model/config.hpp"
 #include "model/pose.hpp"
 
 namespace lodestar {
 
-struct PoseGraphConfig {
-    double odometry_sigma_per_m = 0.01;       ///< drift model: translation sigma per metre of edge
-    double odometry_sigma_deg_per_m = 0.002;  ///< drift model: yaw sigma (deg) per metre of edge
-    /// Prior of the switch variables: switching a loop off costs 0.5 / switch_sigma^2 (50 at 0.1), so a loop is
-    /// kept when accommodating it raises the odometry's cost by less than that (see docs/loop-closure.md).
-    double switch_sigma = 0.1;
-    double loop_loss_scale = 10.0;            ///< Cauchy scale of the loop residuals, in sigmas; 0 = no loss
-    double min_switch = 0.5;                  ///< loops switched below this are rejected
-    bool reject_and_resolve = true;
-    int max_iterations = 100;
-};
 
 struct PoseGraphSolveReport {
     bool converged = false;

@@ -141,13 +141,15 @@ RegistrationResult failed(const Pose2& guess, std::string why, RegistrationResul
 
 RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, const Submap& submap,
                                  const Pose2& T_world_body_guess, const RegistrationConfig& config,
-                                 double extra_first_radius_m, bool refine, const ParallelFor& parallel) {
+                                 double extra_first_radius_m, bool refine, const ParallelFor& parallel,
+                                 AssociationWorkspace* workspace) {
     if (submap.empty()) return failed(T_world_body_guess, "empty submap");
     if (static_cast<int>(source_body.size()) < config.min_correspondences)
         return failed(T_world_body_guess, fmt::format("only {} surface points", source_body.size()));
 
     RegistrationResult result;
-    Association association(source_body, submap, config, parallel);
+    AssociationWorkspace own_workspace;
+    Association association(source_body, submap, config, parallel, workspace ? *workspace : own_workspace);
     // The grids are queried for the candidates within the first gate, at least the association radius (twice the
     // final gate), so that the later rounds find their matches among them (see Association).
     const auto associate = [&](const Pose2& pose, double gate) {

@@ -22,6 +22,7 @@
 #include "model/config.hpp"
 #include "model/pose.hpp"
 #include "stages/parallel_for.hpp"
+#include "stages/registration/association.hpp"
 #include "stages/registration/submap.hpp"
 #include "stages/surface_points.hpp"
 
@@ -61,7 +62,8 @@ struct RegistrationResult {
 RegistrationResult register_scan(const std::vector<SurfacePoint>& source_body, const Submap& submap,
                                  const Pose2& T_world_body_guess, const RegistrationConfig& resolved,
                                  double extra_first_radius_m = 0.0, bool refine = false,
-                                 const ParallelFor& parallel = ParallelFor{});
+                                 const ParallelFor& parallel = ParallelFor{},
+                                 AssociationWorkspace* workspace = nullptr);
 
 /// For a degenerate registration: the guess moved toward the solution only along the directions the geometry
 /// constrains (eigenvectors of the scaled information matrix with eigenvalue >= min_ratio * the largest).

@@ -1,12 +1,17 @@
 #pragma once
 // Helpers shared by the libFuzzer targets (run by scripts/fuzz.sh; targets listed in docs/reliability.md).
+#include <zlib.h>
+
+#include <algorithm>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstdio>
-#include <algorithm>
 #include <cstdlib>
 #include <string>
 #include <vector>
+
+#include "model/pose.hpp"
 
 namespace lodestar::fuzz {
 
@@ -19,14 +24,13 @@ namespace lodestar::fuzz {
         }                                                                                                      \
     } while (0)
 
-/// CRC-32 as PNG chunks use it (IEEE 802.3).
-inline std::uint32_t png_crc32(const std::uint8_t* data, std::size_t size) {
-    std::uint32_t c = 0xFFFFFFFFu;
-    for (std::size_t i = 0; i < size; ++i) {
-        c ^= data[i];
-        for (int k = 0; k < 8; ++k) c = (c & 1) ? 0xEDB88320u ^ (c >> 1) : c >> 1;
+/// Every parsed trajectory: finite stamps and poses, stamps strictly increasing.
+inline void check_trajectory(const Trajectory& t) {
+    for (std::size_t i = 0; i < t.size(); ++i) {
+        LODESTAR_FUZZ_CHECK(std::isfinite(t[i].stamp_s));
+        LODESTAR_FUZZ_CHECK(std::isfinite(t[i].pose.x) && std::isfinite(t[i].pose.y) && std::isfinite(t[i].pose.yaw));
+        if (i > 0) LODESTAR_FUZZ_CHECK(t[i].stamp_s > t[i - 1].stamp_s);
     }
-    return c ^ 0xFFFFFFFFu;
 }
 
 /// Rewrites the CRC of every complete chunk of a PNG byte string, so that mutated chunk contents reach the
@@ -39,7 +43,9 @@ inline void fix_png_crcs(std::vector<std::uint8_t>& png) {
         const std::uint32_t length = (std::uint32_t(png[at]) << 24) | (std::uint32_t(png[at + 1]) << 16) |
                                      (std::uint32_t(png[at + 2]) << 8) | png[at + 3];
         if (length > png.size() - at - 12) return;
-        const std::uint32_t crc = png_crc32(png.data() + at + 4, 4 + length);
+        // CRC-32 (IEEE 802.3) over the chunk type and data, as PNG chunks carry it.
+        const auto crc = static_cast<std::uint32_t>(
+            ::crc32(::crc32(0L, Z_NULL, 0), png.data() + at + 4, static_cast<uInt>(4 + length)));
         const std::size_t c = at + 8 + length;
         png[c] = static_cast<std::uint8_t>(crc >> 24);
         png[c + 1] = static_cast<std::uint8_t>(crc >> 16);

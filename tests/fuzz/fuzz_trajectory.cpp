@@ -10,20 +10,9 @@
 #include "fuzz_support.hpp"
 #include "io/formats/trajectory_io.hpp"
 
-namespace {
-
-void check_trajectory(const lodestar::Trajectory& t) {
-    for (std::size_t i = 0; i < t.size(); ++i) {
-        LODESTAR_FUZZ_CHECK(std::isfinite(t[i].stamp_s));
-        LODESTAR_FUZZ_CHECK(std::isfinite(t[i].pose.x) && std::isfinite(t[i].pose.y) && std::isfinite(t[i].pose.yaw));
-        if (i > 0) LODESTAR_FUZZ_CHECK(t[i].stamp_s > t[i - 1].stamp_s);
-    }
-}
-
-}  // namespace
-
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
     using namespace lodestar;
+    using fuzz::check_trajectory;
     if (size < 1) return 0;
     const int format = data[0] % 4;
     const std::string text(reinterpret_cast<const char*>(data + 1), size - 1);

@@ -27,6 +27,8 @@ const cv::Scalar kEstimate(180, 119, 31);  // tab:blue
 const cv::Scalar kStart(44, 160, 44);      // tab:green
 const cv::Scalar kEnd(40, 39, 214);        // tab:red
 const cv::Scalar kRotation(14, 127, 255);  // tab:orange
+const cv::Scalar kOptimised(44, 160, 44);  // tab:green
+const cv::Scalar kLoop(194, 119, 227);     // tab:pink
 const cv::Scalar kUnknown(190, 190, 190);
 constexpr int kFont = cv::FONT_HERSHEY_SIMPLEX;
 constexpr double kSmall = 0.5;
@@ -367,6 +369,8 @@ std::vector<LegendEntry> legend_entries(const PlotOptions& options, bool with_gr
     if (with_ground_truth) legend.push_back({options.ground_truth_label, kGroundTruth});
     legend.push_back(
         {options.estimate_label + (by_error ? " (colour: error)" : ""), by_error ? colour_map(0.5) : kEstimate});
+    if (!options.optimised.empty()) legend.push_back({options.optimised_label, kOptimised});
+    if (!options.loops_world.empty()) legend.push_back({"loop closures", kLoop});
     if (!options.map_points_world.empty())
         legend.push_back({"map points", cv::Scalar(150, 150, 150), LegendEntry::Circle});
     legend.push_back({"start", kStart, LegendEntry::Circle});
@@ -467,7 +471,10 @@ void write_trajectory_plot(const fs::path& png, const Trajectory& estimate, cons
     const std::vector<Eigen::Vector2d> est = positions(estimate, options.T_gt_est);
     const std::vector<Eigen::Vector2d> gt =
         ground_truth ? positions(*ground_truth, Pose2{}) : std::vector<Eigen::Vector2d>{};
-    const WorldView view = fit_view(map_area, {est, gt});
+    if (!options.optimised.empty()) check_poses(png, options.optimised, "optimised");
+    const std::vector<Eigen::Vector2d> optimised =
+        options.optimised.empty() ? std::vector<Eigen::Vector2d>{} : positions(options.optimised, options.T_gt_optimised);
+    const WorldView view = fit_view(map_area, {est, gt, optimised});
 
     draw_grid(img, view);
     draw_map_points(img, view, options.map_points_world, options.T_gt_est);
@@ -477,6 +484,9 @@ void write_trajectory_plot(const fs::path& png, const Trajectory& estimate, cons
         draw_path_by_error(img, view, est, options.estimate_error_m, max_error);
     else
         draw_path(img, view, est, kEstimate, 2);
+    for (const auto& [a, b] : options.loops_world)
+        line(img, view.to_px(options.T_gt_optimised * a), view.to_px(options.T_gt_optimised * b), kLoop, 1);
+    if (!optimised.empty()) draw_path(img, view, optimised, kOptimised, 2);
     draw_start_end(img, view, est, ground_truth ? &gt : nullptr);
     cv::rectangle(img, map_area, kFrame, 1);
 

@@ -6,6 +6,7 @@
 #include <Eigen/Core>
 #include <filesystem>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "model/pose.hpp"
@@ -30,6 +31,13 @@ struct PlotOptions {
     /// Map points in the estimate's world frame, drawn faintly underneath (e.g. the coastline). Points far outside
     /// the trajectories' extent are clipped, they do not change the scale.
     std::vector<Eigen::Vector2d> map_points_world;
+    /// Loop closure (docs/loop-closure.md): the optimised trajectory, drawn with the estimate (the odometry) when
+    /// non-empty, aligned by `T_gt_optimised`; the accepted loops as lines between the two keyframes' optimised
+    /// positions (the optimised trajectory's world frame).
+    Trajectory optimised;
+    std::string optimised_label = "optimised (loop closure)";
+    Pose2 T_gt_optimised;
+    std::vector<std::pair<Eigen::Vector2d, Eigen::Vector2d>> loops_world;
 };
 
 /// Writes the trajectory plot to `png`. Throws io::InputError when the estimate is empty, a ground truth is given

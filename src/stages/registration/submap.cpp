@@ -17,10 +17,12 @@ SurfaceIndex::SurfaceIndex(std::vector<SurfacePoint> points_world, double cell_s
     : grid_(means(points_world), cell_size_m) {
     points_.resize(points_world.size());
     packed_.resize(points_world.size());
+    shapes_.resize(points_world.size());
     for (std::size_t slot = 0; slot < points_world.size(); ++slot) {
         points_[slot] = std::move(points_world[grid_.order()[slot]]);
         const SurfacePoint& q = points_[slot];
         packed_[slot] = {q.mean.x(), q.mean.y(), q.normal.x(), q.normal.y()};
+        shapes_[slot] = {static_cast<double>(q.point_count), q.planarity};
     }
 }
 

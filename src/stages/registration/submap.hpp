@@ -20,6 +20,10 @@ public:
     struct Packed {
         double x, y, normal_x, normal_y;
     };
+    /// What the similarity weight alpha (Eq. 6) reads of one point besides its normal (same order as points()).
+    struct Shape {
+        double point_count, planarity;
+    };
 
     /// `cell_size_m` is the grid cell (typically the surface radius r).
     SurfaceIndex(std::vector<SurfacePoint> points_world, double cell_size_m);
@@ -44,10 +48,12 @@ public:
     /// Sorted by grid cell (column major, then row, then input order).
     const std::vector<SurfacePoint>& points() const { return points_; }
     const std::vector<Packed>& packed() const { return packed_; }
+    const std::vector<Shape>& shapes() const { return shapes_; }
 
 private:
     std::vector<SurfacePoint> points_;
     std::vector<Packed> packed_;
+    std::vector<Shape> shapes_;
     CellGrid grid_;
 };
 
