@@ -4,6 +4,8 @@
 #   scripts/fuzz.sh --short                   CI: every target for a bounded time (default 25 s each)
 #   scripts/fuzz.sh --long [--runs N]         the long run: N executions per target (default 10,000,000)
 #
+# The short run uses libFuzzer seed 1 (LODESTAR_FUZZ_SEED=N for another, 0 for a random one); the long run a
+# random seed.
 # Options: --time S (seconds per target; in --long a cap besides --runs), --targets "a b" (names without
 # fuzz_), --parallel P (targets run at once, default 1), --timeout S (an input slower than this is a finding;
 # default 10; libFuzzer measures wall time, so raise it when the fuzzers share a loaded machine or run under
@@ -99,7 +101,10 @@ run_target() {
         args+=(-runs="$RUNS")
         [[ -n "$TIME" ]] && args+=(-max_total_time="$TIME")
     else
-        args+=(-max_total_time="$TIME")
+        # CI's short run is a regression check and starts every target from one fixed seed, so that a red CI
+        # means a change broke something, not that this run's random walk was luckier than the last; the long
+        # run explores with a new seed each time. LODESTAR_FUZZ_SEED overrides it (0: a random seed).
+        args+=(-max_total_time="$TIME" -seed="${LODESTAR_FUZZ_SEED:-1}")
     fi
     # Inputs that once crashed a parser (tests/fuzz/regressions/<target>) are replayed first, with the seeds.
     local dirs=("$corpus" "$BUILD/seeds/$t")

@@ -259,6 +259,41 @@ TEST_CASE("png_decode: decode_source_frame gives the same image as OpenCV on a r
     CHECK(error.find("broken.png") == 0);
 }
 
+TEST_CASE("png_decode: a chunk that claims more bytes than the file holds is refused before any decoder") {
+    // libpng allocates a chunk's declared length before reading it: 1.16 GB for the 1.3 kB file the fuzzer found
+    // (tests/fuzz/regressions/png_frame). The layout check refuses it, naming the chunk.
+    const cv::Mat img = sparse_image(40, 40, 9);
+    const std::vector<std::uint8_t> good = encode_png(img, Layout{});
+    CHECK_FALSE(png_chunk_layout_error(good.data(), good.size()).has_value());
+    {
+        std::vector<std::uint8_t> with_text(good.begin(), good.begin() + 33);  // signature + IHDR
+        put_chunk(with_text, "zTXt", {'C', 'o', 'm', 'm', 'e', 'n', 't', 0, 0, 0x78, 0x9C, 0x03, 0, 0, 0, 0, 1});
+        with_text.insert(with_text.end(), good.begin() + 33, good.end());
+        CHECK_FALSE(png_chunk_layout_error(with_text.data(), with_text.size()).has_value());
+        CHECK(identical(decode_source_frame(SourceFrame{.origin = "text.png", .encoded = with_text}).image, img));
+        for (const std::uint32_t claimed : {0x45000225u, 0x7FFFFFFFu, 0xFFFFFFF0u,
+                                            static_cast<std::uint32_t>(with_text.size())}) {
+            INFO("claimed length " << claimed);
+            std::vector<std::uint8_t> lying = with_text;
+            lying[33] = static_cast<std::uint8_t>(claimed >> 24);
+            lying[34] = static_cast<std::uint8_t>(claimed >> 16);
+            lying[35] = static_cast<std::uint8_t>(claimed >> 8);
+            lying[36] = static_cast<std::uint8_t>(claimed);
+            const auto why = png_chunk_layout_error(lying.data(), lying.size());
+            REQUIRE(why.has_value());
+            CHECK(why->find("chunk 'zTXt' at byte 33") != std::string::npos);
+            const std::string error = test::error_of(
+                [&] { (void)decode_source_frame(SourceFrame{.origin = "lying.png", .encoded = lying}); });
+            CHECK(error.find("lying.png: not a readable PNG (truncated or damaged): chunk 'zTXt'") == 0);
+        }
+    }
+    // A file cut inside its last chunk is refused the same way; one cut between whole chunks is left to the
+    // decoder (it has no IEND, and OpenCV says so).
+    const std::size_t iend_at = good.size() - 12;
+    CHECK(png_chunk_layout_error(good.data(), iend_at - 1).has_value());
+    CHECK_FALSE(png_chunk_layout_error(good.data(), iend_at).has_value());
+}
+
 TEST_CASE("png_decode: the real sequences decode byte-identical to cv::imdecode") {
     const fs::path root = test::data_dir() / "external-sim";
     if (!fs::exists(root)) {

@@ -99,6 +99,8 @@ OxfordPolarScan decode_oxford_polar_png(const std::uint8_t* data, std::size_t si
                                      header->width, header->height, kMaxOxfordPolarColumns, kMaxOxfordPolarRows));
     if (size > static_cast<std::size_t>(std::numeric_limits<int>::max()))
         throw InputError(fmt::format("{}: file too large", origin));
+    if (const auto damaged = png_chunk_layout_error(data, size))
+        throw InputError(fmt::format("{}: {}", origin, *damaged));
     const cv::Mat buffer(1, static_cast<int>(size), CV_8UC1, const_cast<std::uint8_t*>(data));
     cv::Mat raw;
     try {
