@@ -2,55 +2,12 @@
 
 #include <fmt/format.h>
 
-#include <algorithm>
-#include <cstring>
 #include <fstream>
-#include <limits>
 #include <opencv2/imgcodecs.hpp>
 
 #include "io/formats/png_decode.hpp"
 
 namespace lodestar::io {
-
-namespace {
-/// A big-endian 32-bit field of a PNG file (PNG specification, 7.1).
-std::uint32_t read_be32(const std::uint8_t* p) {
-    return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | std::uint32_t(p[3]);
-}
-}  // namespace
-
-std::optional<PngHeader> parse_png_header(const std::uint8_t* data, std::size_t size) {
-    static const std::uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-    if (data == nullptr || size < 26) return std::nullopt;
-    if (std::memcmp(data, signature, 8) != 0 || std::memcmp(data + 12, "IHDR", 4) != 0) return std::nullopt;
-    const std::uint32_t width = read_be32(data + 16), height = read_be32(data + 20);
-    constexpr auto kIntMax = static_cast<std::uint32_t>(std::numeric_limits<int>::max());
-    if (width > kIntMax || height > kIntMax) return std::nullopt;
-    return PngHeader{static_cast<int>(width), static_cast<int>(height), data[24], data[25]};
-}
-
-std::optional<std::string> png_chunk_layout_error(const std::uint8_t* data, std::size_t size) {
-    constexpr std::size_t kSignatureBytes = 8;
-    constexpr std::size_t kChunkOverheadBytes = 12;  // length, type, CRC
-    constexpr std::uint32_t kMaxChunkLength = 0x7FFFFFFFu;  // PNG specification, 5.3
-    std::size_t at = kSignatureBytes;
-    while (size >= at + 8) {
-        const std::uint32_t length = read_be32(data + at);
-        std::string type;
-        for (std::size_t i = 4; i < 8; ++i) {
-            const auto c = static_cast<char>(data[at + i]);
-            type += (c >= 0x21 && c <= 0x7E) ? c : '?';
-        }
-        const std::size_t room = size - at - std::min(size - at, kChunkOverheadBytes);  // data bytes it can hold
-        if (length > kMaxChunkLength || length > room)
-            return fmt::format("not a readable PNG (truncated or damaged): chunk '{}' at byte {} claims {} bytes, "
-                               "the file has room for {}",
-                               type, at, length, room);
-        if (type == "IEND") return std::nullopt;
-        at += kChunkOverheadBytes + length;
-    }
-    return std::nullopt;
-}
 
 RadarFrame decode_source_frame(SourceFrame&& in) {
     RadarFrame out;
@@ -78,8 +35,6 @@ RadarFrame decode_source_frame(SourceFrame&& in) {
         if (header->width <= 0 || header->width > kMaxImageSizePx)
             throw InputError(fmt::format("{}: image is {}x{}, outside 1..{} pixels a side", out.origin,
                                          header->width, header->height, kMaxImageSizePx));
-        if (const auto damaged = png_chunk_layout_error(in.encoded.data(), in.encoded.size()))
-            throw InputError(fmt::format("{}: {}", out.origin, *damaged));
         // The fast decoder takes the well-formed 8-bit grey files; anything else (or damaged) goes to OpenCV,
         // which gives the image or the error it always gave (io/formats/png_decode.hpp).
         std::optional<cv::Mat> fast = decode_png_grey8(in.encoded.data(), in.encoded.size(), kMaxImageSizePx);
@@ -87,6 +42,8 @@ RadarFrame decode_source_frame(SourceFrame&& in) {
         if (fast) {
             image = std::move(*fast);
         } else {
+            if (const auto damaged = png_chunk_layout_error(in.encoded.data(), in.encoded.size()))
+                throw InputError(fmt::format("{}: {}", out.origin, *damaged));
             cv::Mat buffer(1, static_cast<int>(in.encoded.size()), CV_8UC1, in.encoded.data());
             try {
                 image = cv::imdecode(buffer, cv::IMREAD_UNCHANGED);

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "io/formats/png_decode.hpp"  // PngHeader, parse_png_header, png_chunk_layout_error
 #include "model/frame.hpp"
 
 namespace lodestar::io {
@@ -61,22 +62,6 @@ public:
 
 /// Largest side of a Cartesian image decode_source_frame accepts when the metadata do not give the size (pixels).
 inline constexpr int kMaxImageSizePx = 16384;
-
-/// The header fields of a PNG image, read from its first 26 bytes (signature and IHDR) without decoding it.
-struct PngHeader {
-    int width = 0;
-    int height = 0;
-    int bit_depth = 0;
-    int colour_type = 0;  ///< 0 grey, 2 RGB, 3 palette, 4 grey + alpha, 6 RGBA
-};
-/// Parses the PNG signature and IHDR chunk at the start of `data`; nothing when `data` does not start with
-/// them (or a dimension does not fit an int).
-std::optional<PngHeader> parse_png_header(const std::uint8_t* data, std::size_t size);
-/// Walks the chunks of a PNG file from its signature up to IEND without decoding any, and says what is wrong
-/// when a chunk claims more bytes than the file holds after it (a length over 2^31 - 1 included): libpng would
-/// allocate the claimed length before reading, up to 2 GiB for a file of a few hundred bytes. Nothing when every
-/// chunk fits; a file that ends without IEND after whole chunks is left to the decoder.
-std::optional<std::string> png_chunk_layout_error(const std::uint8_t* data, std::size_t size);
 
 /// Decodes a source frame into a radar frame. Throws InputError naming the origin on a bad PNG or a size that
 /// disagrees with the metadata. Encoded bytes must be a PNG; its header is checked (8-bit grey, square, the size

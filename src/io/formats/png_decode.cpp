@@ -1,9 +1,12 @@
 #include "io/formats/png_decode.hpp"
 
+#include <fmt/format.h>
 #include <libdeflate.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <cstring>
+#include <limits>
 #include <memory>
 #include <string_view>
 #include <vector>
@@ -18,6 +21,20 @@ namespace {
 
 std::uint32_t be32(const std::uint8_t* p) {
     return (std::uint32_t(p[0]) << 24) | (std::uint32_t(p[1]) << 16) | (std::uint32_t(p[2]) << 8) | std::uint32_t(p[3]);
+}
+
+constexpr std::uint8_t kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
+constexpr std::size_t kChunkOverheadBytes = 12;  // length, type, CRC
+
+/// How many data bytes a chunk that starts at `pos` has room for in a file of `size` bytes (its CRC included).
+std::size_t chunk_room(std::size_t size, std::size_t pos) {
+    return size - pos - std::min(size - pos, kChunkOverheadBytes);
+}
+
+/// Whether a chunk at `pos` that declares `length` data bytes lies within the file: the length at most 2^31 - 1
+/// (PNG specification, 5.3) and its data and CRC inside the `size` bytes.
+bool chunk_fits(std::size_t size, std::size_t pos, std::uint32_t length) {
+    return length <= 0x7FFFFFFFu && length <= chunk_room(size, pos);
 }
 
 /// Ancillary chunks that cannot change the decoded pixels of a greyscale image (text, time, physical size).
@@ -98,9 +115,36 @@ void unfilter_paeth(const std::uint8_t* in, const std::uint8_t* up, std::uint8_t
 
 }  // namespace
 
+std::optional<PngHeader> parse_png_header(const std::uint8_t* data, std::size_t size) {
+    if (data == nullptr || size < 26) return std::nullopt;
+    if (std::memcmp(data, kSignature, 8) != 0 || std::memcmp(data + 12, "IHDR", 4) != 0) return std::nullopt;
+    const std::uint32_t width = be32(data + 16), height = be32(data + 20);
+    constexpr auto kIntMax = static_cast<std::uint32_t>(std::numeric_limits<int>::max());
+    if (width > kIntMax || height > kIntMax) return std::nullopt;
+    return PngHeader{static_cast<int>(width), static_cast<int>(height), data[24], data[25]};
+}
+
+std::optional<std::string> png_chunk_layout_error(const std::uint8_t* data, std::size_t size) {
+    std::size_t pos = sizeof kSignature;
+    while (size >= pos + 8) {
+        const std::uint32_t length = be32(data + pos);
+        std::string type;
+        for (std::size_t i = 4; i < 8; ++i) {
+            const auto c = static_cast<char>(data[pos + i]);
+            type += (c >= 0x21 && c <= 0x7E) ? c : '?';
+        }
+        if (!chunk_fits(size, pos, length))
+            return fmt::format("not a readable PNG (truncated or damaged): chunk '{}' at byte {} claims {} bytes, "
+                               "the file has room for {}",
+                               type, pos, length, chunk_room(size, pos));
+        if (type == "IEND") return std::nullopt;
+        pos += kChunkOverheadBytes + length;
+    }
+    return std::nullopt;
+}
+
 std::optional<cv::Mat> decode_png_grey8(const std::uint8_t* data, std::size_t size, int max_side_px) {
-    static const std::uint8_t signature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1A, '\n'};
-    if (data == nullptr || size < 8 || std::memcmp(data, signature, 8) != 0) return std::nullopt;
+    if (data == nullptr || size < 8 || std::memcmp(data, kSignature, 8) != 0) return std::nullopt;
 
     std::uint32_t width = 0, height = 0;
     bool seen_ihdr = false, seen_iend = false, last_was_idat = false, seen_idat = false;
@@ -108,7 +152,7 @@ std::optional<cv::Mat> decode_png_grey8(const std::uint8_t* data, std::size_t si
     std::size_t pos = 8;
     while (pos + 12 <= size) {
         const std::uint32_t length = be32(data + pos);
-        if (length > 0x7FFFFFFFu || length > size - pos - 12) return std::nullopt;
+        if (!chunk_fits(size, pos, length)) return std::nullopt;
         const std::uint8_t* type_ptr = data + pos + 4;
         const std::uint8_t* body = data + pos + 8;
         const std::string_view type(reinterpret_cast<const char*>(type_ptr), 4);

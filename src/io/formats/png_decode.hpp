@@ -16,9 +16,28 @@
 #include <cstddef>
 #include <cstdint>
 #include <optional>
+#include <string>
 #include <opencv2/core.hpp>
 
 namespace lodestar::io {
+
+/// The header fields of a PNG image, read from its first 26 bytes (signature and IHDR) without decoding it.
+struct PngHeader {
+    int width = 0;
+    int height = 0;
+    int bit_depth = 0;
+    int colour_type = 0;  ///< 0 grey, 2 RGB, 3 palette, 4 grey + alpha, 6 RGBA
+};
+/// Parses the PNG signature and IHDR chunk at the start of `data`; nothing when `data` does not start with
+/// them (or a dimension does not fit an int).
+std::optional<PngHeader> parse_png_header(const std::uint8_t* data, std::size_t size);
+
+/// Walks the chunks of a PNG file from its signature up to IEND without decoding any, and says what is wrong
+/// when a chunk claims more bytes than the file holds after it (a length over 2^31 - 1 included): libpng would
+/// allocate the claimed length before reading, up to 2 GiB for a file of a few hundred bytes. Nothing when every
+/// chunk fits; a file that ends without IEND after whole chunks is left to the decoder. Call it before handing
+/// a file to cv::imdecode; decode_png_grey8 applies the same bound itself.
+std::optional<std::string> png_chunk_layout_error(const std::uint8_t* data, std::size_t size);
 
 /// The image of a well-formed 8-bit greyscale, non-interlaced PNG file (CV_8UC1, continuous); nothing for any
 /// other or damaged file (decode those with cv::imdecode). `max_side_px` bounds width and height (nothing beyond
