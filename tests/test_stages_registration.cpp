@@ -5,7 +5,9 @@
 #include <cmath>
 #include <ctime>
 #include <random>
+#include <string>
 #include <thread>
+#include <utility>
 #include <vector>
 
 #include "stages/parallel_for.hpp"
@@ -390,19 +392,32 @@ void check_linearisation(const typename Residual::Term& term, const double* pose
     }
 }
 
+/// Checks the linearisation of every 37th term of a set of exact correspondences at two poses; returns how many
+/// (term, pose) pairs it checked.
 template <class Residual>
-void check_residual_linearisations() {
+std::size_t check_residual_linearisations() {
     const Correspondences c = exact_correspondences({120.0, -40.0, 0.3}, 3);
     const ResidualSettings settings{0.25 * kPixel * kPixel};
     const double poses[2][3] = {{118.0, -37.5, 0.31}, {-500.0, 900.0, -2.9}};
+    std::size_t checked = 0;
     for (std::size_t i = 0; i < c.matches.size(); i += 37)
-        for (const auto& pose : poses)
+        for (const auto& pose : poses) {
             check_linearisation<Residual>(Residual::make(*c.matches[i].source, *c.matches[i].target, 1.0, settings), pose);
+            ++checked;
+        }
+    return checked;
 }
 
-/// A known pose recovered from exact correspondences by one round of one residual and solver.
+/// One round of one residual and solver, from a start 2.5 m and 0.4 deg off a known pose, on exact
+/// correspondences: the round's result and how far its pose is from the truth.
+struct RoundRecovery {
+    RoundResult result;
+    double position_error_m = 0.0;
+    double yaw_error_rad = 0.0;
+};
+
 template <class Residual>
-void check_round_recovers_pose(SolverType solver, LossType loss) {
+RoundRecovery recover_pose_in_one_round(SolverType solver, LossType loss) {
     const Pose2 truth{120.0, -40.0, deg_to_rad(17.0)};
     const Correspondences c = exact_correspondences(truth, 11, 0.0);
     RegistrationConfig config = registration_config(CostType::PointToLine, loss);
@@ -415,22 +430,16 @@ void check_round_recovers_pose(SolverType solver, LossType loss) {
         case SolverType::CeresRobust: r = solve_ceres(problem, settings, pose, ParallelFor{}); break;
         case SolverType::GaussNewton: r = solve_gauss_newton(problem, settings, pose); break;
     }
-    CAPTURE(std::string(to_string(solver)));
-    CAPTURE(std::string(to_string(loss)));
-    CAPTURE(Residual::kRows);
-    REQUIRE(r.usable);
-    CHECK(r.iterations >= 1);
-    CHECK(std::hypot(pose[0] - truth.x, pose[1] - truth.y) < 1e-3);
-    CHECK(std::abs(wrap_angle(pose[2] - truth.yaw)) < 1e-5);
-    CHECK(r.cost < 1e-6);
+    return {r, std::hypot(pose[0] - truth.x, pose[1] - truth.y), std::abs(wrap_angle(pose[2] - truth.yaw))};
 }
 
 }  // namespace
 
 TEST_CASE("each residual's Jacobian and linear form agree with its residual (finite differences)") {
-    check_residual_linearisations<PointToLine>();
-    check_residual_linearisations<PointToPoint>();
-    check_residual_linearisations<PointToDistribution>();
+    // 400 correspondences, every 37th at two poses: 11 x 2 linearisations per residual.
+    CHECK(check_residual_linearisations<PointToLine>() == 22);
+    CHECK(check_residual_linearisations<PointToPoint>() == 22);
+    CHECK(check_residual_linearisations<PointToDistribution>() == 22);
 }
 
 TEST_CASE("the robust kernels: rho' and q' are the derivatives of rho and q = rho / s") {
@@ -466,9 +475,20 @@ TEST_CASE("the robust kernels: rho' and q' are the derivatives of rho and q = rh
 TEST_CASE("each residual with each solver recovers a known rotation and translation") {
     for (const SolverType solver : {SolverType::Ceres, SolverType::CeresRobust, SolverType::GaussNewton}) {
         for (const LossType loss : {LossType::Cauchy, LossType::Huber, LossType::None}) {
-            check_round_recovers_pose<PointToLine>(solver, loss);
-            check_round_recovers_pose<PointToPoint>(solver, loss);
-            check_round_recovers_pose<PointToDistribution>(solver, loss);
+            const std::pair<const char*, RoundRecovery> recoveries[] = {
+                {"point-to-line", recover_pose_in_one_round<PointToLine>(solver, loss)},
+                {"point-to-point", recover_pose_in_one_round<PointToPoint>(solver, loss)},
+                {"point-to-distribution", recover_pose_in_one_round<PointToDistribution>(solver, loss)}};
+            for (const auto& [residual, r] : recoveries) {
+                CAPTURE(std::string(to_string(solver)));
+                CAPTURE(std::string(to_string(loss)));
+                CAPTURE(residual);
+                REQUIRE(r.result.usable);
+                CHECK(r.result.iterations >= 1);
+                CHECK(r.position_error_m < 1e-3);
+                CHECK(r.yaw_error_rad < 1e-5);
+                CHECK(r.result.cost < 1e-6);
+            }
         }
     }
 }
