@@ -275,11 +275,15 @@ void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePo
         }
         if (!turning) {
             // Registered raw against raw, the motion is the frame's where the two skews cancel; re-de-skewing this
-            // sweep alone against the still raw keyframe brings the keyframe's skew back (Oxford sample: a first
-            // step of 1.86 m where the raw pair gives 2.31 and the ground truth 2.40). So de-skew both with the
-            // registered velocity and refine from the solution; keep that when its correspondences are at least
-            // as consistent. Where they are not (a first motion far from the zero prior, so the raw pair did not
-            // cancel), de-skew this sweep alone as any other frame.
+            // sweep alone against the still raw keyframe brings the keyframe's skew back, about half of one
+            // revolution's motion (Oxford sample: a first step of 1.86 m where the raw pair gives 2.31 and the
+            // ground truth 2.40; simulated survey-lawnmower and aliasing-marina at 8.3 and 9.0 m per revolution:
+            // 12.2 and 12.9 m where the raw pair gives 8.3 and 8.6). So de-skew both with the registered velocity
+            // and refine from the solution; keep that when its correspondences are at least as consistent.
+            // Otherwise keep the raw pair's registration, or this sweep de-skewed alone where its correspondences
+            // are more consistent than the raw pair's: a first motion far from the zero prior, where the raw
+            // registration stopped short and the skews, which depend on where each landmark is seen, did not
+            // cancel (20 m per revolution in test_stages_odometry's slow sweep: raw 10.0 m, alone 14.6 m).
             const BodyVelocity measured =
                 velocity_between(last_pose_.inverse() * f.registration.T_world_body, prior.dt_s);
             if (!velocities_differ(measured, v, config_.registration)) return;
@@ -290,7 +294,10 @@ void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePo
                 return;
             }
             restore_first_keyframe();
-            refine_compensation(in, surface_raw, prior, v, f);
+            FrameFit alone = f;
+            refine_compensation(in, surface_raw, prior, v, alone);
+            if (alone.registration.success && alone.registration.inlier_fraction > f.registration.inlier_fraction)
+                f = std::move(alone);
         }
         return;
     }
