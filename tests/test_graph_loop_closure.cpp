@@ -8,8 +8,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <sstream>
 
+#include "eval/metrics.hpp"
 #include "io/formats/trajectory_io.hpp"
 #include "jobs/run_job.hpp"
 #include "jobs/simulate_job.hpp"
@@ -63,15 +65,18 @@ Pose2 truth_at(const Trajectory& truth, double stamp_s) {
     return it->pose;
 }
 
-/// Accepted loops whose relative pose is more than 5 m or 2 degrees from the truth.
-int false_loops(const LoopClosure& lc, const Trajectory& truth, int& accepted) {
+/// Accepted loops whose relative pose is more than 5 m or 2 degrees from the truth. `to_truth_time` maps a run's
+/// stamps onto the truth's clock (a live stream stamps frames by arrival).
+int false_loops(const LoopClosure& lc, const Trajectory& truth, int& accepted,
+                const std::function<double(double)>& to_truth_time = [](double t) { return t; }) {
     int wrong = 0;
     accepted = 0;
     for (const LoopCandidateRecord& r : lc.candidates()) {
         if (r.decision != "accepted") continue;
         ++accepted;
         const LoopVerification& v = r.verification;
-        const Pose2 t = truth_at(truth, r.candidate_stamp_s).inverse() * truth_at(truth, r.query_stamp_s);
+        const Pose2 t = truth_at(truth, to_truth_time(r.candidate_stamp_s)).inverse() *
+                        truth_at(truth, to_truth_time(r.query_stamp_s));
         const bool right = std::hypot(t.x - v.T_candidate_query.x, t.y - v.T_candidate_query.y) < 5.0 &&
                            std::abs(wrap_angle(t.yaw - v.T_candidate_query.yaw)) < deg_to_rad(2.0);
         if (!right) ++wrong;
@@ -216,4 +221,81 @@ TEST_CASE("loop closure on a tcp:// stream: the optimised trajectory is written 
     const auto keyframes = report.stats.loop_closure->loop_closure->keyframes();
     REQUIRE(!keyframes.empty());
     CHECK(keyframes.front().seq > 0);
+}
+
+TEST_CASE("loop closure on a live navico:// stream: the simulated circuit as Navico packets over UDP") {
+    // The voyage's spokes as Navico packets (`lodestar simulate --format navico-pcap`), sent to a unicast
+    // navico:// source on the loopback interface as a radar sends them. Live spoke times are arrival times, so the
+    // 200 revolutions (500 s) are sent ten times faster than the capture's clock: every limit of the configuration
+    // that is in seconds is scaled by the same factor (speeds and rates up, the candidates' time gap down), and the
+    // frames' stamps are mapped back onto the capture's clock to be scored.
+    if (test::thread_sanitized_build()) {
+        MESSAGE("skipped under ThreadSanitizer: a paced live stream that the instrumented pipeline cannot keep up "
+                "with; the tcp:// case runs the same loop-closure threads");
+        return;
+    }
+    constexpr double speedup = 10.0;
+    static test::ScratchDir dir("lc-navico");
+    sim::ScenarioOptions o;
+    o.scenario = "circuit-laps";
+    o.frames = 200;
+    const fs::path pcap = dir.path / "circuit.pcap";
+    graph::simulate_to_navico_pcap(o, pcap, true, false);
+    const Trajectory truth = io::read_tum(dir.path / "circuit.tum");
+
+    Config config = preset_config("simulator");
+    config.loop_closure.enabled = true;
+    config.pipeline.threads = 2;
+    RegistrationConfig& reg = config.registration;
+    reg.max_speed_m_s *= speedup;
+    reg.max_yaw_rate_deg_s *= speedup;
+    reg.max_yaw_acceleration_deg_s2 *= speedup * speedup;
+    reg.deskew_refine_speed_m_s *= speedup;
+    reg.deskew_refine_yaw_rate_deg_s *= speedup;
+    reg.partial_deskew_refine_yaw_rate_deg_s *= speedup;
+    config.loop_closure.database.min_time_gap_s /= speedup;
+
+    const std::uint16_t port = test::free_udp_port();
+    test::ScratchDir out("lc-navico-out");
+    graph::RunRequest request;
+    request.input = fmt::format("navico://127.0.0.1:{}?idle_timeout=3", port);
+    request.output_dir = out.path;
+    request.config = config;
+    request.source_options.stream.nominal_rotation_period_s = 2.5 / speedup;
+    request.source_options.stream.udp_queue_datagrams = 4096;
+    request.progress = false;
+    auto running = std::async(std::launch::async, [&] { return graph::run_job(request); });
+    REQUIRE(test::wait_until_udp_port_bound(port, 10.0));
+    const test::SentCapture sent = test::send_capture_udp(pcap, port, speedup);
+    const graph::RunReport report = running.get();
+
+    REQUIRE(report.stats.loop_closure);
+    REQUIRE(report.stats.loop_closure->loop_closure);
+    CHECK(report.stats.loop_closure->error.empty());
+    CHECK(report.accounting.reconciled);
+    const auto map_stamps = [&](Trajectory t) {
+        for (StampedPose& p : t) p.stamp_s = sent.capture_time(p.stamp_s);
+        return t;
+    };
+    const Trajectory odometry = map_stamps(io::read_tum(out.path / "trajectory.tum"));
+    const Trajectory optimised = map_stamps(io::read_tum(out.path / "trajectory.optimized.tum"));
+    CHECK(optimised.size() == report.poses_written);
+    eval::EvaluationOptions eo;
+    eo.association.max_time_difference_s = 0.1;  // the truth is sampled every 10 ms; arrival jitter x 10
+    const eval::EvaluationReport odometry_eval = eval::evaluate(odometry, truth, eo);
+    const eval::EvaluationReport optimised_eval = eval::evaluate(optimised, truth, eo);
+    const LoopClosure& lc = *report.stats.loop_closure->loop_closure;
+    int accepted = 0;
+    const int wrong = false_loops(lc, truth, accepted, [&](double t) { return sent.capture_time(t); });
+    MESSAGE("circuit-laps over navico:// (" << sent.datagrams << " datagrams at x" << speedup << ", "
+                                            << report.stats.frames_read << " frames): APE "
+                                            << odometry_eval.ape_translation_m.rmse << " m -> "
+                                            << optimised_eval.ape_translation_m.rmse << " m, " << lc.counts().loops
+                                            << " loops of " << lc.counts().candidates << " candidates, " << wrong
+                                            << " false");
+    CHECK(report.stats.frames_read >= 195);
+    CHECK(odometry_eval.association.matched >= 190);
+    CHECK(wrong == 0);
+    CHECK(lc.counts().loops >= 2);
+    CHECK(optimised_eval.ape_translation_m.rmse < odometry_eval.ape_translation_m.rmse);
 }
