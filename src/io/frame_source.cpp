@@ -9,6 +9,35 @@
 
 namespace lodestar::io {
 
+void SourceCounterBook::read() {
+    std::lock_guard lock(mutex_);
+    counters_.frames_read += 1;
+}
+
+void SourceCounterBook::skip(SourceFrame& frame, const std::string& reason, const std::string& detail) {
+    frame.error = detail;
+    std::lock_guard lock(mutex_);
+    counters_.skipped[reason] += 1;
+}
+
+void SourceCounterBook::record(SourceFrame& frame, const std::string& skip_reason) {
+    if (skip_reason.empty())
+        read();
+    else
+        skip(frame, skip_reason, skip_reason);
+}
+
+void SourceCounterBook::add_other(const std::string& key, std::uint64_t count) {
+    if (count == 0) return;
+    std::lock_guard lock(mutex_);
+    counters_.other[key] += count;
+}
+
+SourceCounters SourceCounterBook::snapshot() const {
+    std::lock_guard lock(mutex_);
+    return counters_;
+}
+
 RadarFrame decode_source_frame(SourceFrame&& in) {
     RadarFrame out;
     out.seq = in.seq;

@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <stdexcept>
 #include <string>
@@ -41,6 +42,24 @@ struct SourceCounters {
     std::map<std::string, std::uint64_t> skipped;  ///< reason -> count (frames handed on with `error`)
     std::map<std::string, std::uint64_t> dropped;  ///< reason -> count (frames that never got a seq)
     std::map<std::string, std::uint64_t> other;    ///< e.g. malformed packets, duplicate spokes
+};
+
+/// A file source's SourceCounters, written by its reader and copied by `counters()` on other threads.
+class SourceCounterBook {
+public:
+    /// The frame was read: counted in `frames_read`.
+    void read();
+    /// The frame is handed on to be skipped: `frame.error = detail`, counted under `reason`.
+    void skip(SourceFrame& frame, const std::string& reason, const std::string& detail);
+    /// The outcome of reading the frame's file: read when `skip_reason` is empty, else skipped for it.
+    void record(SourceFrame& frame, const std::string& skip_reason);
+    /// `other[key] += count` (nothing when count is 0).
+    void add_other(const std::string& key, std::uint64_t count);
+    SourceCounters snapshot() const;
+
+private:
+    mutable std::mutex mutex_;
+    SourceCounters counters_;
 };
 
 class FrameSource {

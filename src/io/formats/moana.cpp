@@ -199,7 +199,7 @@ MoanaSource::MoanaSource(fs::path dir, const MoanaOptions& options, const MetaOv
         if (images_[i].first == images_[i - 1].first)
             throw InputError(fmt::format("{}: {} and {} have the same time stamp", radar_dir.string(),
                                          images_[i - 1].second, images_[i].second));
-    if (ignored) counters_.other["files not named <ns>.png (ignored)"] = ignored;
+    counters_.add_other("files not named <ns>.png (ignored)", ignored);
     if (!images_.empty()) {
         const fs::path first = radar_dir / images_.front().second;
         const auto size = read_png_size(first);
@@ -254,20 +254,11 @@ std::optional<SourceFrame> MoanaSource::next() {
     frame.origin = path.string();
     frame.meta = meta_;
     const std::string reason = read_encoded_image(path, frame.encoded);
-    std::lock_guard lock(counters_mutex_);
-    if (!reason.empty()) {
-        frame.error = reason;
-        counters_.skipped[reason] += 1;
-    } else {
-        counters_.frames_read += 1;
-    }
+    counters_.record(frame, reason);
     return frame;
 }
 
-SourceCounters MoanaSource::counters() const {
-    std::lock_guard lock(counters_mutex_);
-    return counters_;
-}
+SourceCounters MoanaSource::counters() const { return counters_.snapshot(); }
 
 std::string MoanaSource::describe() const {
     return fmt::format("MOANA {} radar in {} ({} frames, {}x{} px at {} m/px, range {} m)", to_string(radar_),

@@ -11,7 +11,6 @@
 #include <atomic>
 #include <cstdint>
 #include <filesystem>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -95,8 +94,7 @@ private:
     RadarMeta meta_;
     std::vector<std::pair<std::int64_t, std::string>> images_;  ///< (ns, file name), by time
     std::size_t next_ = 0;
-    mutable std::mutex counters_mutex_;
-    SourceCounters counters_;
+    SourceCounterBook counters_;
     std::atomic<bool> stop_{false};
 };
 

@@ -325,12 +325,15 @@ std::optional<OxfordSource::Entry> OxfordSource::read_entry() {
     return entry;
 }
 
+void count_conversion(SourceCounterBook& counters, const OxfordScanGrid::Counts& counts) {
+    counters.add_other("duplicate spokes", counts.duplicate_spokes);
+    counters.add_other("missing spokes", counts.missing_spokes);
+    counters.read();
+}
+
 SourceFrame OxfordSource::convert(const OxfordPolarScan& scan, SourceFrame frame) {
     const OxfordScanGrid::Counts counts = grid_->convert(scan, frame);
-    std::lock_guard lock(counters_mutex_);
-    if (counts.duplicate_spokes) counters_.other["duplicate spokes"] += counts.duplicate_spokes;
-    if (counts.missing_spokes) counters_.other["missing spokes"] += counts.missing_spokes;
-    counters_.frames_read += 1;
+    count_conversion(counters_, counts);
     return frame;
 }
 
@@ -358,9 +361,7 @@ std::optional<SourceFrame> OxfordSource::next() {
     frame.origin = png.string();
     frame.meta = meta_;
     auto skip = [&](const std::string& reason, const std::string& detail) {
-        frame.error = detail;
-        std::lock_guard lock(counters_mutex_);
-        counters_.skipped[reason] += 1;
+        counters_.skip(frame, reason, detail);
         return frame;
     };
     if (!entry->valid) return skip("marked invalid in radar.timestamps", "marked invalid in radar.timestamps");
@@ -380,10 +381,7 @@ std::optional<SourceFrame> OxfordSource::next() {
     return convert(*scan, std::move(frame));
 }
 
-SourceCounters OxfordSource::counters() const {
-    std::lock_guard lock(counters_mutex_);
-    return counters_;
-}
+SourceCounters OxfordSource::counters() const { return counters_.snapshot(); }
 
 std::string OxfordSource::describe() const {
     const PolarGeometry& p = grid_->polar();

@@ -6,7 +6,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -99,6 +98,9 @@ private:
     RadarMeta meta_;
 };
 
+/// A converted scan in a source's counts: read, and its duplicate and missing spokes under `other`.
+void count_conversion(SourceCounterBook& counters, const OxfordScanGrid::Counts& counts);
+
 /// True when `dir` holds radar.timestamps and a radar/ folder.
 bool is_oxford_dir(const std::filesystem::path& dir);
 /// The layout of a directory of Navtech polar scans, if it is one: Oxford (is_oxford_dir), else a radar/ folder
@@ -155,8 +157,7 @@ private:
     std::optional<std::int64_t> last_stamp_;
     std::optional<Entry> first_entry_;
     std::optional<OxfordPolarScan> first_scan_;
-    mutable std::mutex counters_mutex_;
-    SourceCounters counters_;
+    SourceCounterBook counters_;
     std::atomic<bool> stop_{false};
 };
 

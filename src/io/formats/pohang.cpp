@@ -446,10 +446,7 @@ std::vector<SweepSector> PohangSource::sectors_of(std::uint64_t number) {
         else ++unmatched;
         pending_sector_.reset();
     }
-    if (unmatched) {
-        std::lock_guard lock(counters_mutex_);
-        counters_.other["timestamp_deg.txt lines matching no frame"] += unmatched;
-    }
+    counters_.add_other("timestamp_deg.txt lines matching no frame", unmatched);
     return out;
 }
 
@@ -481,20 +478,11 @@ std::optional<SourceFrame> PohangSource::next() {
             frame.azimuth_times = azimuth_times_from_sectors(sectors, options_.sector_bins, options_.max_sector_deg);
     }
     const std::string reason = read_encoded_image(image_path, frame.encoded);
-    std::lock_guard lock(counters_mutex_);
-    if (!reason.empty()) {
-        frame.error = reason;
-        counters_.skipped[reason] += 1;
-    } else {
-        counters_.frames_read += 1;
-    }
+    counters_.record(frame, reason);
     return frame;
 }
 
-SourceCounters PohangSource::counters() const {
-    std::lock_guard lock(counters_mutex_);
-    return counters_;
-}
+SourceCounters PohangSource::counters() const { return counters_.snapshot(); }
 
 std::string PohangSource::describe() const {
     return fmt::format("Pohang directory {} ({} frames, {}x{} px at {} m/px{}, contour RCS {}{})",

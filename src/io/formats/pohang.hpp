@@ -15,7 +15,6 @@
 #include <cstdint>
 #include <filesystem>
 #include <fstream>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -163,8 +162,7 @@ private:
     std::uint64_t sector_line_ = 0;
     std::optional<SweepSector> pending_sector_;
     std::optional<double> last_sector_stamp_s_;
-    mutable std::mutex counters_mutex_;
-    SourceCounters counters_;
+    SourceCounterBook counters_;
     std::atomic<bool> stop_{false};
 };
 

@@ -241,9 +241,7 @@ std::optional<SourceFrame> RosbagSource::frame_of(rosbag_binding::ImageMessage& 
     frame.origin = fmt::format("{}: topic {} message {}", path_.string(), topic_, next_index_);
     frame.meta = meta_;
     auto skip = [&](const std::string& reason, const std::string& detail) {
-        frame.error = detail;
-        std::lock_guard lock(counters_mutex_);
-        counters_.skipped[reason] += 1;
+        counters_.skip(frame, reason, detail);
         return frame;
     };
     // Messages hold their own words of what is wrong after the origin: keep only those.
@@ -265,8 +263,7 @@ std::optional<SourceFrame> RosbagSource::frame_of(rosbag_binding::ImageMessage& 
             return skip("wrong image size", fmt::format("image is {}x{}, the first was {}x{}", pixels.cols,
                                                         pixels.rows, meta_.image_size_px, meta_.image_size_px));
         frame.image = std::move(pixels);
-        std::lock_guard lock(counters_mutex_);
-        counters_.frames_read += 1;
+        counters_.read();
         return frame;
     }
     OxfordPolarScan scan;
@@ -276,17 +273,11 @@ std::optional<SourceFrame> RosbagSource::frame_of(rosbag_binding::ImageMessage& 
         return skip("malformed scan", detail_of(e));
     }
     const OxfordScanGrid::Counts counts = grid_->convert(scan, frame);
-    std::lock_guard lock(counters_mutex_);
-    if (counts.duplicate_spokes) counters_.other["duplicate spokes"] += counts.duplicate_spokes;
-    if (counts.missing_spokes) counters_.other["missing spokes"] += counts.missing_spokes;
-    counters_.frames_read += 1;
+    count_conversion(counters_, counts);
     return frame;
 }
 
-SourceCounters RosbagSource::counters() const {
-    std::lock_guard lock(counters_mutex_);
-    return counters_;
-}
+SourceCounters RosbagSource::counters() const { return counters_.snapshot(); }
 
 std::string RosbagSource::describe() const {
     if (layout_ == BagImageLayout::Cartesian)

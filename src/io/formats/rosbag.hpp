@@ -12,7 +12,6 @@
 #include <atomic>
 #include <filesystem>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -104,8 +103,7 @@ private:
     std::uint64_t message_count_ = 0;
     std::uint64_t next_index_ = 0;  ///< position of the next message in the topic
     std::optional<double> last_stamp_s_;
-    mutable std::mutex counters_mutex_;
-    SourceCounters counters_;
+    SourceCounterBook counters_;
     std::atomic<bool> stop_{false};
 };
 

@@ -394,10 +394,7 @@ std::optional<SourceFrame> SequenceReader::next() {
                 const std::uint64_t unmatched = azimuth_->unmatched + (azimuth_->has_pending ? 1 : 0);
                 azimuth_->unmatched = 0;
                 azimuth_->has_pending = false;
-                if (unmatched) {
-                    std::lock_guard lock(counters_mutex_);
-                    counters_.other["azimuth_times.bin records matching no frame"] += unmatched;
-                }
+                counters_.add_other("azimuth_times.bin records matching no frame", unmatched);
             }
             return std::nullopt;
         }
@@ -421,20 +418,11 @@ std::optional<SourceFrame> SequenceReader::next() {
     }
 
     const std::string reason = read_encoded_image(image_path, frame.encoded);
-    std::lock_guard lock(counters_mutex_);
-    if (!reason.empty()) {
-        frame.error = reason;
-        counters_.skipped[reason] += 1;
-    } else {
-        counters_.frames_read += 1;
-    }
+    counters_.record(frame, reason);
     return frame;
 }
 
-SourceCounters SequenceReader::counters() const {
-    std::lock_guard lock(counters_mutex_);
-    return counters_;
-}
+SourceCounters SequenceReader::counters() const { return counters_.snapshot(); }
 
 std::string SequenceReader::describe() const {
     return fmt::format("sequence {} ({} frames, {}x{} px at {} m/px{})", paths_.root.string(), frame_count_,

@@ -12,7 +12,6 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
-#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -115,8 +114,7 @@ private:
     std::uint64_t next_seq_ = 0;
     std::optional<double> last_stamp_s_;
     std::unique_ptr<AzimuthReader> azimuth_;
-    mutable std::mutex counters_mutex_;
-    SourceCounters counters_;
+    SourceCounterBook counters_;
     std::atomic<bool> stop_{false};
 };
 
