@@ -99,7 +99,7 @@ place_database:
   max_surface_points: 1500
   rotation_bins: 720
 loop_verification:
-  min_rotation_confidence: 1.5
+  min_rotation_confidence: 1.1
   grid_cell_m: 8
   grid_cells: 256
   min_inlier_fraction: 0.6

@@ -7,6 +7,7 @@
 #   bash perf/loop_closure_overhead.sh                       # circuit-laps, 410 frames, 1024 px, 3 pairs, 2 threads
 #   SCENARIO=ferry-there-and-back FRAMES=280 PAIRS=5 bash perf/loop_closure_overhead.sh
 #   BUILD=build-perf THREADS=2 bash perf/loop_closure_overhead.sh
+#   RUN_ARGS="--config my.yaml" bash perf/loop_closure_overhead.sh   # more options for both runs
 set -euo pipefail
 cd "$(dirname "$0")/.."
 BUILD=${BUILD:-build}
@@ -29,7 +30,7 @@ for pair in $(seq 1 "$PAIRS"); do
     for lc in off on; do
         /usr/bin/time -f "%e %U %S %M" -o "$work/time-$lc-$pair" \
             "$bin" run "$seq" --output "$work/out-$lc-$pair" --threads "$THREADS" --loop-closure "$lc" --quiet \
-            >"$work/log-$lc-$pair" 2>&1
+            ${RUN_ARGS:-} >"$work/log-$lc-$pair" 2>&1
     done
 done
 python3 - "$work" "$PAIRS" "$SCENARIO" "$FRAMES" "$SIZE" "$THREADS" <<'PY'

@@ -175,7 +175,11 @@ struct PlaceDatabaseConfig {
 };
 
 struct LoopVerificationConfig {
-    double min_rotation_confidence = 1.5;    ///< peak-to-side-lobe ratio of the descriptor correlation
+    /// Peak-to-side-lobe ratio of the descriptor correlation below which a candidate is not registered. A weak
+    /// pre-filter: the registration's evidence below is what rejects wrong loops (1.5 rejected 153 of the 250
+    /// candidates of survey-lawnmower, among them most true ones, whose legs are seen ~130 m apart with opposite
+    /// headings; docs/loop-closure.md).
+    double min_rotation_confidence = 1.1;
     double grid_cell_m = 8.0;                ///< phase-correlation raster cell
     int grid_cells = 256;                    ///< raster side (cells); power of two
     double min_inlier_fraction = 0.6;
