@@ -296,8 +296,15 @@ void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePo
             restore_first_keyframe();
             FrameFit alone = f;
             refine_compensation(in, surface_raw, prior, v, alone);
-            if (alone.registration.success && alone.registration.inlier_fraction > f.registration.inlier_fraction)
+            if (alone.registration.success && alone.registration.inlier_fraction > f.registration.inlier_fraction) {
                 f = std::move(alone);
+                return;
+            }
+            // The raw pair's pose, and this sweep's points de-skewed with the registered velocity: they become a
+            // keyframe of the submap, map points and a place keyframe, where a raw sweep would carry half a
+            // revolution's motion (loops to it came out 4-6 m off along track on circuit-laps over TCP).
+            f.velocity = measured;
+            f.surface = compensate_motion(surface_raw, in.azimuth_times, in.meta, in.stamp_s, measured);
         }
         return;
     }
