@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "io/net/stream_sources.hpp"
+#include "stream_support.hpp"  // free_udp_port
 #include "test_support.hpp"
 
 using namespace lodestar;
@@ -149,15 +150,11 @@ std::vector<std::uint8_t> synthetic_frame(int angle_raw) {
 
 TEST_CASE("live UDP: a full datagram queue drops and counts; malformed datagrams are counted; stop is prompt") {
     // Unicast to an ephemeral loopback port: works without root.
-    int probe = ::socket(AF_INET, SOCK_DGRAM, 0);
+    const std::uint16_t port = test::free_udp_port();
     sockaddr_in a{};
     a.sin_family = AF_INET;
+    a.sin_port = htons(port);
     a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    REQUIRE(::bind(probe, reinterpret_cast<sockaddr*>(&a), sizeof a) == 0);
-    socklen_t len = sizeof a;
-    ::getsockname(probe, reinterpret_cast<sockaddr*>(&a), &len);
-    const int port = ntohs(a.sin_port);
-    ::close(probe);
 
     StreamOptions o;
     o.assembler.image_size_px = 64;

@@ -303,8 +303,9 @@ void Odometry::first_motion(const OdometryInput& in, const std::vector<SurfacePo
             // The raw pair's pose, and this sweep's points de-skewed with the registered velocity: they become a
             // keyframe of the submap, map points and a place keyframe, where a raw sweep would carry half a
             // revolution's motion (loops to it came out 4-6 m off along track on circuit-laps over TCP).
-            f.velocity = measured;
-            f.surface = compensate_motion(surface_raw, in.azimuth_times, in.meta, in.stamp_s, measured);
+            // `both` holds them already (fit de-skews with `measured` before registering).
+            f.velocity = both.velocity;
+            f.surface = std::move(both.surface);
         }
         return;
     }
