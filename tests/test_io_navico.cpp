@@ -3,11 +3,14 @@
 #include <doctest/doctest.h>
 #include <fmt/format.h>
 #include <pcap/pcap.h>
+#include <zlib.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <numbers>
 #include <random>
 #include <set>
@@ -313,6 +316,86 @@ TEST_CASE("pcap reading: fragment reassembly out of order, link types, filter, m
     CHECK_THROWS_AS(open_stream_source("tcp://localhost:99999", StreamOptions{}), InputError);
 }
 
+namespace {
+/// `path` gzip-compressed into `gz_path` (zlib), the first `keep` bytes of the compressed stream only when given.
+void gzip_file(const std::string& path, const std::string& gz_path, std::size_t keep = SIZE_MAX) {
+    std::ifstream in(path, std::ios::binary);
+    const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::string full = gz_path + ".full";
+    gzFile gz = gzopen(full.c_str(), "wb");
+    REQUIRE(gz != nullptr);
+    REQUIRE(gzwrite(gz, bytes.data(), static_cast<unsigned>(bytes.size())) == static_cast<int>(bytes.size()));
+    REQUIRE(gzclose(gz) == Z_OK);
+    std::ifstream zin(full, std::ios::binary);
+    std::string z((std::istreambuf_iterator<char>(zin)), std::istreambuf_iterator<char>());
+    z.resize(std::min(keep, z.size()));
+    std::ofstream(gz_path, std::ios::binary).write(z.data(), static_cast<std::streamsize>(z.size()));
+    std::filesystem::remove(full);
+}
+}  // namespace
+
+TEST_CASE("a gzipped capture is read as it is decompressed; a cut or damaged one ends early, counted") {
+    test::ScratchDir scratch("navico-pcap-gz");
+    const std::uint32_t group = *parse_ipv4("236.6.7.8");
+    const std::string plain = (scratch.path / "frames.pcap").string();
+    {
+        PcapWriter w(plain, DLT_EN10MB);
+        for (int k = 0; k < 64; ++k)
+            for (auto& fr : ip_fragments(make_frame(32 * k), group, 6678, static_cast<std::uint16_t>(k), 1480))
+                w.write(ethernet(fr, false), 1000.0 + 0.01 * k);
+    }
+    // Any name: the gzip magic number decides, not the extension.
+    const std::string gz = (scratch.path / "frames.pcap.gz").string();
+    const std::string gz_renamed = (scratch.path / "frames-compressed.pcap").string();
+    gzip_file(plain, gz);
+    gzip_file(plain, gz_renamed);
+    CHECK(looks_like_pcap(gz));
+    CHECK(looks_like_pcap(gz_renamed));
+    auto read_all = [](PcapUdpReader& reader) {
+        std::vector<std::vector<std::uint8_t>> payloads;
+        while (auto d = reader.next()) payloads.push_back(d->payload);
+        return payloads;
+    };
+    PcapUdpReader plain_reader(plain);
+    const auto expected = read_all(plain_reader);
+    REQUIRE(expected.size() == 64);
+    for (const std::string& path : {gz, gz_renamed}) {
+        CAPTURE(path);
+        PcapUdpReader reader(path);
+        CHECK(read_all(reader) == expected);  // lossless, packet for packet
+        CHECK(reader.problems().empty());
+        CHECK(reader.packets_read() == plain_reader.packets_read());
+    }
+    // Cut short: the packets before the cut, then the end, counted as bad gzip data (not silently complete).
+    const std::string cut = (scratch.path / "cut.pcap.gz").string();
+    gzip_file(plain, cut, std::filesystem::file_size(gz) / 2);
+    PcapUdpReader cut_reader(cut);
+    const auto partial = read_all(cut_reader);
+    CHECK(partial.size() > 0);
+    CHECK(partial.size() < expected.size());
+    CHECK(std::equal(partial.begin(), partial.end(), expected.begin()));
+    CHECK(cut_reader.problems().count("gzip_bad_data") == 1);
+    // The stream source reads it too (what `lodestar run X.pcap.gz` opens).
+    auto source = open_stream_source(gz, StreamOptions{});
+    REQUIRE(source);
+    CHECK(dynamic_cast<PcapNavicoSource*>(source.get()) != nullptr);
+    // gzip data that are not a capture, and a gzip header alone, are refused naming the file.
+    const std::string text = (scratch.path / "text.txt").string();
+    std::ofstream(text) << "not a capture at all, just text\n";
+    const std::string text_gz = (scratch.path / "text.pcap.gz").string();
+    gzip_file(text, text_gz);
+    CHECK(!looks_like_pcap(text_gz));
+    CHECK_THROWS_AS(open_stream_source(text_gz, StreamOptions{}), InputError);
+    const std::string header_only = (scratch.path / "header.pcap.gz").string();
+    gzip_file(plain, header_only, 10);
+    try {
+        PcapUdpReader reader(header_only);
+        FAIL("a gzip header alone was read as a capture");
+    } catch (const InputError& e) {
+        CHECK(std::string(e.what()).find(header_only) != std::string::npos);
+    }
+}
+
 TEST_CASE("rotation period estimator and per-spoke times") {
     RotationPeriodEstimator est(2048, 64, 2.5);
     CHECK(est.period_s() == 2.5);
@@ -507,16 +590,13 @@ TEST_CASE("real HALO capture read as a file") {
                      << " s, describe: " << source->describe());
 }
 
-TEST_CASE("real 4G capture (gunzipped into scratch)") {
+TEST_CASE("real 4G capture (read gzipped, as shared)") {
     const auto gz = capture("4g-noheading.pcap.gz");
     if (!std::filesystem::exists(gz)) {
         MESSAGE("skipped: 4G capture not found at " << gz.string());
         return;
     }
-    test::ScratchDir scratch("navico-4g");
-    const auto path = scratch.path / "4g-noheading.pcap";
-    const std::string cmd = "gzip -dc '" + gz.string() + "' > '" + path.string() + "'";
-    REQUIRE(std::system(cmd.c_str()) == 0);
+    const auto path = gz;
     StreamOptions o;
     o.assembler.image_size_px = 256;
     auto source = open_stream_source(path.string(), o);

@@ -2,7 +2,7 @@
 
 #include <fmt/format.h>
 
-#include <fstream>
+#include "io/net/pcap_source.hpp"
 
 #include <mutex>
 
@@ -12,19 +12,15 @@ namespace fs = std::filesystem;
 
 namespace {
 
-/// A stream URI, or a file that starts like a pcap / pcapng capture (or is a gzipped one, to say so).
+/// A stream URI, or a file that starts like a pcap / pcapng capture, plain or gzipped (or is named like a gzipped
+/// one, so that a damaged one is refused by the capture reader with its reason).
 bool is_stream_input(const std::string& input) {
     for (const char* scheme : {"navico", "tcp", "pcap"})
         if (input.rfind(std::string(scheme) + "://", 0) == 0) return true;
     std::error_code ec;
     if (!fs::is_regular_file(input, ec)) return false;
     if (input.size() > 8 && (input.ends_with(".pcap.gz") || input.ends_with(".pcapng.gz"))) return true;
-    std::ifstream in(input, std::ios::binary);
-    unsigned char magic[4] = {0, 0, 0, 0};
-    in.read(reinterpret_cast<char*>(magic), 4);
-    if (in.gcount() != 4) return false;
-    const std::uint32_t m = magic[0] | (magic[1] << 8) | (magic[2] << 16) | (static_cast<std::uint32_t>(magic[3]) << 24);
-    return m == 0xa1b2c3d4 || m == 0xd4c3b2a1 || m == 0xa1b23c4d || m == 0x4d3cb2a1 || m == 0x0a0d0d0a;
+    return looks_like_pcap(input);
 }
 
 std::vector<SourceKind> builtin_source_kinds() {

@@ -354,6 +354,16 @@ RunReport run_job(const RunRequest& request) {
         }
     }
     report.health = eval::assess_run_health(health_input);
+    // A capture that ends in a damaged record (cut short, or gzip data that do not inflate) is read up to it: the
+    // revolutions before it stand, but the run must say that the file ended early.
+    for (const char* key : {"pcap_truncated_file", "gzip_bad_data"}) {
+        const auto it = report.source_counters.other.find(key);
+        if (it == report.source_counters.other.end() || it->second == 0) continue;
+        const auto packets = report.source_counters.other.find("pcap_packets");
+        report.health.warnings.push_back(fmt::format(
+            "{}: the capture ends in a damaged record ({}) after {} packets; only the revolutions before it were used",
+            request.input, key, packets == report.source_counters.other.end() ? 0 : packets->second));
+    }
 
     // Loop closure: the optimised trajectory (every frame corrected with its place keyframe), loops.csv and the
     // map from the optimised poses, written before summary.json (which counts them).

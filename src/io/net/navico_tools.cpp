@@ -143,7 +143,7 @@ NavicoRewriteReport rewrite_navico_capture(const std::string& input, const std::
         if (!encode_navico_range(r, options.model))
             throw InputError(fmt::format("{}: a range of {} m cannot be written in the range fields of this model",
                                          input, r));
-    PcapUdpReader reader(read_maybe_gzipped(input), input);
+    PcapUdpReader reader(input);  // decompresses a gzipped capture as it reads
     PcapWriter writer(output);
     NavicoRewriteReport report;
     report.data_group = options.data_group;

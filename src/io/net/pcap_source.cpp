@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 #include <pcap/pcap.h>
+#include <zlib.h>
 
 #include <algorithm>
 #include <cstdio>
@@ -23,7 +24,51 @@ constexpr std::size_t kMaxIpDatagram = 65535;
 constexpr int kLinkTypeIpv4 = 228;  // LINKTYPE_IPV4
 constexpr int kLinkTypeSll2 = 276;  // LINKTYPE_LINUX_SLL2
 constexpr int kLinkTypeRaw = 101;   // LINKTYPE_RAW (libpcap usually maps it to DLT_RAW)
+
+bool starts_with_gzip_magic(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    unsigned char m[2] = {0, 0};
+    if (!in.read(reinterpret_cast<char*>(m), 2)) return false;
+    return m[0] == 0x1f && m[1] == 0x8b;
+}
+
+bool is_capture_magic(const unsigned char* m) {
+    const std::uint32_t be = be32(m);
+    return be == 0xA1B2C3D4u || be == 0xD4C3B2A1u || be == 0xA1B23C4Du || be == 0x4D3CB2A1u || be == 0x0A0D0D0Au;
+}
 }  // namespace
+
+/// A gzip file read through stdio (fopencookie), so that libpcap decompresses as it reads: memory stays bounded
+/// however large the capture. zlib's error, when there is one, is kept for the reader's counts.
+struct PcapUdpReader::GzipStream {
+    gzFile gz = nullptr;
+    std::string error;  // zlib's message of a failed read, empty while the data are good
+
+    static ssize_t read(void* cookie, char* buffer, size_t size) {
+        auto* self = static_cast<GzipStream*>(cookie);
+        if (self->gz == nullptr || !self->error.empty()) return -1;
+        const unsigned n = static_cast<unsigned>(std::min<size_t>(size, 1u << 30));
+        const int got = gzread(self->gz, buffer, n);
+        if (got < 0) {
+            int code = 0;
+            self->error = gzerror(self->gz, &code);
+            return -1;
+        }
+        // A truncated gzip member gives its data, then 0 with Z_BUF_ERROR set: note it, the packets before it stand.
+        if (got == 0) {
+            int code = 0;
+            const char* message = gzerror(self->gz, &code);
+            if (code != Z_OK && code != Z_STREAM_END) self->error = message;
+        }
+        return got;
+    }
+    static int close(void* cookie) {
+        auto* self = static_cast<GzipStream*>(cookie);
+        if (self->gz) gzclose(self->gz);
+        self->gz = nullptr;
+        return 0;
+    }
+};
 
 Ipv4UdpExtractor::Ipv4UdpExtractor(const Limits& limits) : limits_(limits) {
     if (limits_.max_pending == 0) limits_.max_pending = 1;
@@ -157,8 +202,30 @@ std::optional<UdpDatagram> Ipv4UdpExtractor::add(const std::uint8_t* ip, std::si
 PcapUdpReader::PcapUdpReader(const std::string& path, std::optional<Ipv4Endpoint> filter)
     : path_(path), filter_(filter) {
     char error[PCAP_ERRBUF_SIZE] = {0};
-    pcap_t* p = pcap_open_offline_with_tstamp_precision(path.c_str(), PCAP_TSTAMP_PRECISION_NANO, error);
-    if (p == nullptr) throw InputError(fmt::format("{}: cannot read as pcap/pcapng: {}", path, error));
+    if (!starts_with_gzip_magic(path)) {
+        pcap_t* p = pcap_open_offline_with_tstamp_precision(path.c_str(), PCAP_TSTAMP_PRECISION_NANO, error);
+        if (p == nullptr) throw InputError(fmt::format("{}: cannot read as pcap/pcapng: {}", path, error));
+        adopt(p);
+        return;
+    }
+    gzip_ = std::make_unique<GzipStream>();
+    gzip_->gz = gzopen(path.c_str(), "rb");
+    if (gzip_->gz == nullptr) throw InputError(fmt::format("{}: cannot open as gzip", path));
+    gzbuffer(gzip_->gz, 1u << 18);
+    cookie_io_functions_t functions{};
+    functions.read = &GzipStream::read;
+    functions.close = &GzipStream::close;
+    FILE* file = fopencookie(gzip_.get(), "rb", functions);
+    if (file == nullptr) {
+        GzipStream::close(gzip_.get());
+        throw InputError(fmt::format("{}: cannot read as gzip: fopencookie failed", path));
+    }
+    pcap_t* p = pcap_fopen_offline_with_tstamp_precision(file, PCAP_TSTAMP_PRECISION_NANO, error);
+    if (p == nullptr) {
+        std::fclose(file);
+        const std::string why = gzip_->error.empty() ? std::string(error) : "bad gzip data: " + gzip_->error;
+        throw InputError(fmt::format("{}: cannot read as a gzipped pcap/pcapng: {}", path, why));
+    }
     adopt(p);
 }
 
@@ -222,7 +289,7 @@ std::optional<UdpDatagram> PcapUdpReader::next() {
         if (rc == PCAP_ERROR_BREAK) return std::nullopt;
         if (rc == PCAP_ERROR) {
             // libpcap reports a truncated last record as an error; the packets before it are good.
-            ++problems_["pcap_truncated_file"];
+            ++problems_[gzip_ && !gzip_->error.empty() ? "gzip_bad_data" : "pcap_truncated_file"];
             return std::nullopt;
         }
         if (rc != 1) continue;
@@ -284,11 +351,17 @@ std::optional<UdpDatagram> PcapUdpReader::next() {
 }
 
 bool looks_like_pcap(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
     unsigned char m[4] = {0, 0, 0, 0};
+    if (starts_with_gzip_magic(path)) {
+        gzFile gz = gzopen(path.c_str(), "rb");
+        if (gz == nullptr) return false;
+        const int got = gzread(gz, m, 4);
+        gzclose(gz);
+        return got == 4 && is_capture_magic(m);
+    }
+    std::ifstream in(path, std::ios::binary);
     if (!in.read(reinterpret_cast<char*>(m), 4)) return false;
-    const std::uint32_t be = be32(m);
-    return be == 0xA1B2C3D4u || be == 0xD4C3B2A1u || be == 0xA1B23C4Du || be == 0x4D3CB2A1u || be == 0x0A0D0D0Au;
+    return is_capture_magic(m);
 }
 
 }  // namespace lodestar::io

@@ -68,6 +68,7 @@ private:
 /// Reads UDP datagrams from a pcap or pcapng file in capture order.
 class PcapUdpReader {
 public:
+    /// A gzip-compressed file (found by its magic number, whatever its name) is decompressed as it is read.
     /// Throws InputError when the file cannot be opened or its link type is not supported.
     /// `filter`: only datagrams to this destination (address, and port when non-zero) are returned.
     explicit PcapUdpReader(const std::string& path, std::optional<Ipv4Endpoint> filter = std::nullopt);
@@ -89,6 +90,9 @@ public:
 
 private:
     void adopt(void* handle);  // takes a pcap_t*, checks its link type (closing it and throwing when unsupported)
+    struct GzipStream;
+
+    std::unique_ptr<GzipStream> gzip_;  // the decompressing stream libpcap reads, for a gzipped file (closed by pcap_)
 
     std::string path_;
     void* pcap_ = nullptr;  // pcap_t*
@@ -100,7 +104,7 @@ private:
     std::vector<std::uint8_t> memory_;  // the capture bytes of the in-memory constructor (read by pcap_)
 };
 
-/// True when the file starts with a pcap or pcapng magic number.
+/// True when the file starts with a pcap or pcapng magic number, or is gzip data that does.
 bool looks_like_pcap(const std::string& path);
 
 }  // namespace lodestar::io

@@ -65,19 +65,15 @@ std::unique_ptr<FrameSource> open_stream_source(const std::string& uri_or_path, 
         if (uri->scheme == "pcap") {
             apply_navico_query(*uri, o);
             if (!std::filesystem::exists(uri->body)) throw InputError(fmt::format("{}: no such file", uri->body));
-            if (uri->body.size() > 3 && uri->body.ends_with(".gz"))
-                throw InputError(fmt::format("{}: compressed capture; gunzip it first", uri->body));
             return std::make_unique<PcapNavicoSource>(uri->body, o);
         }
         return nullptr;
     }
     std::error_code ec;
     if (!std::filesystem::is_regular_file(uri_or_path, ec)) return nullptr;
-    if (uri_or_path.ends_with(".gz") && has_capture_extension(uri_or_path))
-        throw InputError(fmt::format("{}: compressed capture; gunzip it first", uri_or_path));
     if (!looks_like_pcap(uri_or_path)) {
         if (has_capture_extension(uri_or_path))
-            throw InputError(fmt::format("{}: not a pcap or pcapng file (bad magic number)", uri_or_path));
+            throw InputError(fmt::format("{}: not a pcap or pcapng file, plain or gzipped (bad magic number)", uri_or_path));
         return nullptr;
     }
     return std::make_unique<PcapNavicoSource>(uri_or_path, options);
