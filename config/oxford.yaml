@@ -39,7 +39,7 @@ registration:
   association_radius_m: 0
   max_normal_angle_deg: 30
   min_rounds: 3
-  max_rounds: 8
+  max_rounds: 12
   converged_step_fraction: 0.003
   converged_rotation_deg: 0.017188733853924696
   settled_step_fraction: 0.05
@@ -57,8 +57,8 @@ registration:
   min_inlier_fraction: 0.2
   min_matched_fraction: 0.15
   submap_keyframes: 4
-  keyframe_distance_m: 0
-  keyframe_rotation_deg: 5
+  keyframe_distance_m: 1.5
+  keyframe_rotation_deg: 2
   constant_velocity_prior: true
   motion_compensation: true
   deskew_refine_speed_m_s: 0.2

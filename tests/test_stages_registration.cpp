@@ -242,6 +242,9 @@ TEST_CASE("the reweighted Ceres, the robust Ceres and the Gauss-Newton reach the
         for (const LossType loss : {LossType::Cauchy, LossType::Huber, LossType::None}) {
           for (const SolverType solver : {SolverType::Ceres, SolverType::CeresRobust}) {
             RegistrationConfig config = registration_config(cost, loss);
+            // The same number of rounds for both (every round re-associates): the solvers are compared on the same
+            // sequence of problems, not on where each one's convergence test happened to stop.
+            config.min_rounds = config.max_rounds;
             config.solver = solver;
             const RegistrationResult with_ceres = register_scan(scene.source_body, submap, guess, config);
             config.solver = SolverType::GaussNewton;

@@ -30,6 +30,9 @@ Config preset_config(const std::string& name) {
         c.surface.intensity_offset = 60;
         c.registration.cost = CostType::PointToPoint;
         c.registration.submap_keyframes = 4;
+        // A car at 4 Hz moves 1-2 m per scan: CFEAR's keyframe distance for this radar (16 px of the 0.32 m
+        // Cartesian grid, 5.2 m, gave a rotation APE of 0.77 deg on the sample instead of 0.71).
+        c.registration.keyframe_distance_m = 1.5;
         return c;
     }
     throw std::invalid_argument(fmt::format("unknown preset '{}' (expected simulator, pohang or oxford)", name));
@@ -53,7 +56,7 @@ Config resolve(const Config& config, const RadarMeta& meta) {
     fill(c.surface.min_spread_m, c.surface.radius_m / 100.0);
     fill(c.registration.loss_scale_m, 1.0 * px);
     fill(c.registration.association_radius_m, 2.0 * c.surface.radius_m);
-    fill(c.registration.keyframe_distance_m, 4.0 * px);
+    fill(c.registration.keyframe_distance_m, 16.0 * px);
     fill(c.registration.uncertain_prior_radius_m, c.registration.max_speed_m_s * 1.0);
     fill(c.pipeline.map_voxel_m, 2.0 * px);
     return c;

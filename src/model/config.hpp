@@ -80,7 +80,10 @@ struct RegistrationConfig {
     double association_radius_m = 0.0;  ///< first round; later rounds use half of it; 0 = auto: 2 r
     double max_normal_angle_deg = 30.0;
     int min_rounds = 3;
-    int max_rounds = 8;
+    /// At most this many rounds. 12, not 8: with keyframes 16 px apart, a frame at a turn's onset can still be
+    /// moving 1-2 deg per round at round 8 ("no convergence", its pose then the motion model's: 0.9 deg of yaw
+    /// error on a 2048 px stream). Rounds past convergence are never run.
+    int max_rounds = 12;
     /// Rounds stop when the pose step between two rounds is below this fraction of association_radius_m and
     /// converged_rotation_deg: ICP steps shrink about twice per round, so the error left is about one step;
     /// tighter tolerances cost a round per frame and did not change the APE (0.69 m either way on the 60-frame
@@ -109,8 +112,14 @@ struct RegistrationConfig {
     double min_inlier_fraction = 0.2;  ///< correspondences within loss_scale at the solution, below: failed
     double min_matched_fraction = 0.15;  ///< source surface points with a match at the solution, below: failed
     int submap_keyframes = 3;
-    double keyframe_distance_m = 0.0;  ///< 0 = auto: 4 px
-    double keyframe_rotation_deg = 5.0;
+    /// A new keyframe after this much motion since the last one; 0 = auto: 16 px (43 m at 2.71 m/px, about five
+    /// revolutions of a harbour voyage). Each keyframe freezes its registration error into the chain: at 4 px
+    /// nearly every frame was one, and the APE was 1.2-5x larger (docs/results.md, "Keyframe spacing (2026-12-24)").
+    double keyframe_distance_m = 0.0;
+    /// ... or after this much rotation: in a turn every frame is a keyframe again. At 5 deg a turn's onset,
+    /// registered against a keyframe several frames back, could lag behind the turn (the k-nearest ablations
+    /// diverged on curved-outport).
+    double keyframe_rotation_deg = 2.0;
     bool constant_velocity_prior = true;
     bool motion_compensation = true;  ///< de-skew points with per-spoke times (or the rotation period)
     /// A frame is de-skewed and registered once more with its registered velocity when that differs from the one

@@ -376,7 +376,7 @@ OdometryOutput Odometry::process(const OdometryInput& in) {
     out.used_lodestar = prior.used_lodestar;
     out.theta_L_rad = prior.theta_L_rad;
     out.theta_P_rad = wrap_angle(out.T_world_body.yaw - last_pose_.yaw - prior.theta_L_rad);
-    out.keyframe = out.status != OdometryOutput::Status::Failed && is_keyframe(out.T_world_body);
+    out.keyframe = out.status != OdometryOutput::Status::Failed && is_keyframe(out.T_world_body, in.refreshed_fraction >= 1.0);
     const bool partial = in.refreshed_fraction < 1.0;
     if (out.status != OdometryOutput::Status::Failed && partial) {
         RecentScan scan;
@@ -572,9 +572,14 @@ std::vector<SurfacePoint> Odometry::keyframe_surface_world() const {
     return compute_surface_points(all, config_.surface);
 }
 
-bool Odometry::is_keyframe(const Pose2& T_world_body) const {
+bool Odometry::is_keyframe(const Pose2& T_world_body, bool full_revolution) const {
+    if (submap_.empty()) return true;
+    // The first keyframe is taken before any velocity is known (its sweep not de-skewed, or de-skewed with a
+    // guess): the first full revolution registered after it is a keyframe too, whatever the spacing. (A partial
+    // scan is not: its keyframe would hold less than a revolution of de-skewed points.)
+    if (submap_.size() < 2 && full_revolution) return true;
     const Pose2 since = submap_.last_pose().inverse() * T_world_body;
-    return submap_.empty() || since.distance() > config_.registration.keyframe_distance_m ||
+    return since.distance() > config_.registration.keyframe_distance_m ||
            std::abs(since.yaw) > deg_to_rad(config_.registration.keyframe_rotation_deg);
 }
 

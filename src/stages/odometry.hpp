@@ -162,7 +162,8 @@ private:
     /// `refreshed_fraction`: the frame's (OdometryInput::refreshed_fraction); a partial scan's velocity is
     /// taken over the last revolution (see revolution_velocity).
     void accept(const OdometryOutput& out, const Prior& prior, double refreshed_fraction = 1.0);
-    bool is_keyframe(const Pose2& T_world_body) const;
+    /// `full_revolution`: the frame is a complete revolution (not a partial scan of an overlapping publication).
+    bool is_keyframe(const Pose2& T_world_body, bool full_revolution) const;
 
     /// Once the first motion is known, re-makes the first keyframe with motion compensation (it was taken
     /// before any velocity estimate, so its sweep is distorted).
