@@ -52,18 +52,14 @@ double ok_fraction(const std::filesystem::path& frames_csv, std::size_t& rows) {
     return rows ? static_cast<double>(ok) / static_cast<double>(rows) : 0.0;
 }
 
-/// The 4G capture, gunzipped into `dir`; empty (with a message) when the shared data are absent.
-std::string unpacked_4g_capture(const std::filesystem::path& dir) {
+/// The shared 4G capture (gzipped; read as it is); empty (with a message) when the shared data are absent.
+std::string shared_4g_capture() {
     const auto gz = test::data_dir() / "navico-captures" / "4g-noheading.pcap.gz";
     if (!std::filesystem::exists(gz)) {
         MESSAGE("skipped: 4G capture not found at " << gz.string());
         return {};
     }
-    const std::string original = (dir / "4g.pcap").string();
-    const auto bytes = io::read_maybe_gzipped(gz.string());
-    std::ofstream(original, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
-                                                    static_cast<std::streamsize>(bytes.size()));
-    return original;
+    return gz.string();
 }
 
 struct YawScore {
@@ -104,7 +100,7 @@ graph::RunReport run_capture(const std::string& input, const std::filesystem::pa
 
 TEST_CASE("4G capture turned at 3 deg/s registers on >= 95 % of frames with yaw RMS <= 0.3 deg; unrotated: no drift") {
     test::ScratchDir scratch("navico-yaw-run");
-    const std::string original = unpacked_4g_capture(scratch.path);
+    const std::string original = shared_4g_capture();
     if (original.empty()) return;
     const std::string turned = (scratch.path / "turned.pcap").string();
     io::NavicoRewriteOptions options;
@@ -143,7 +139,7 @@ TEST_CASE("4G capture turned at 3 deg/s registers on >= 95 % of frames with yaw 
 
 TEST_CASE("4G capture in a 60 deg turn over 40 s: yaw RMS <= 0.45 deg (the yaw rate changes within a revolution)") {
     test::ScratchDir scratch("navico-yaw-turn");
-    const std::string original = unpacked_4g_capture(scratch.path);
+    const std::string original = shared_4g_capture();
     if (original.empty()) return;
     const std::string turned = (scratch.path / "turned.pcap").string();
     io::NavicoRewriteOptions options;

@@ -297,7 +297,7 @@ TEST_CASE("yaw tool on the real 4G capture (gzip read directly): every spoke's a
     CHECK(r.spokes == 41664u);
     CHECK(r.headings_adjusted == 0u);  // the capture's heading word is invalid (0x8000) and stays so
     CHECK(r.max_abs_yaw_rad == doctest::Approx(20.0 * std::numbers::pi / 180).epsilon(0.01));
-    PcapUdpReader original(read_maybe_gzipped(gz.string()), gz.string());
+    PcapUdpReader original(gz.string());
     PcapUdpReader rewritten(out);
     const Trajectory gt = read_tum(options.ground_truth_path);
     // Independent of the tool's per-spoke interpolation: the shift must match psi at the packet's arrival time

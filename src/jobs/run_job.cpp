@@ -14,6 +14,7 @@
 #include "eval/run_health.hpp"
 #include "io/outputs/atomic_file.hpp"
 #include "io/config_io.hpp"
+#include "io/net/pcap_source.hpp"
 #include "io/process_info.hpp"
 #include "io/outputs/progress.hpp"
 #include "io/outputs/loop_outputs.hpp"
@@ -356,7 +357,7 @@ RunReport run_job(const RunRequest& request) {
     report.health = eval::assess_run_health(health_input);
     // A capture that ends in a damaged record (cut short, or gzip data that do not inflate) is read up to it: the
     // revolutions before it stand, but the run must say that the file ended early.
-    for (const char* key : {"pcap_truncated_file", "gzip_bad_data"}) {
+    for (const char* key : {io::kPcapTruncatedFile, io::kGzipBadData}) {
         const auto it = report.source_counters.other.find(key);
         if (it == report.source_counters.other.end() || it->second == 0) continue;
         const auto packets = report.source_counters.other.find("pcap_packets");

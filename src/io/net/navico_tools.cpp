@@ -1,12 +1,10 @@
 #include "io/net/navico_tools.hpp"
 
 #include <fmt/format.h>
-#include <zlib.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -103,36 +101,6 @@ std::vector<double> parse_range_list(const std::string& text) {
     }
     if (out.empty()) throw std::invalid_argument("range list: empty");
     return out;
-}
-
-std::vector<std::uint8_t> read_maybe_gzipped(const std::string& path) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) throw InputError(fmt::format("{}: cannot open", path));
-    unsigned char magic[2] = {0, 0};
-    in.read(reinterpret_cast<char*>(magic), 2);
-    const bool gzipped = in.gcount() == 2 && magic[0] == 0x1f && magic[1] == 0x8b;
-    in.seekg(0);
-    std::vector<std::uint8_t> bytes;
-    if (!gzipped) {
-        bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-        return bytes;
-    }
-    gzFile gz = gzopen(path.c_str(), "rb");
-    if (gz == nullptr) throw InputError(fmt::format("{}: cannot open as gzip", path));
-    std::vector<std::uint8_t> chunk(1 << 20);
-    while (true) {
-        const int n = gzread(gz, chunk.data(), static_cast<unsigned>(chunk.size()));
-        if (n < 0) {
-            int code = 0;
-            const std::string message = gzerror(gz, &code);
-            gzclose(gz);
-            throw InputError(fmt::format("{}: bad gzip data: {}", path, message));
-        }
-        if (n == 0) break;
-        bytes.insert(bytes.end(), chunk.begin(), chunk.begin() + n);
-    }
-    gzclose(gz);
-    return bytes;
 }
 
 NavicoRewriteReport rewrite_navico_capture(const std::string& input, const std::string& output,

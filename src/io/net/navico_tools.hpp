@@ -77,7 +77,4 @@ struct NavicoRewriteReport {
 NavicoRewriteReport rewrite_navico_capture(const std::string& input, const std::string& output,
                                            const NavicoRewriteOptions& options);
 
-/// The bytes of a file, gunzipped when it starts with the gzip magic. Throws InputError naming the file.
-std::vector<std::uint8_t> read_maybe_gzipped(const std::string& path);
-
 }  // namespace lodestar::io

@@ -289,7 +289,7 @@ std::optional<UdpDatagram> PcapUdpReader::next() {
         if (rc == PCAP_ERROR_BREAK) return std::nullopt;
         if (rc == PCAP_ERROR) {
             // libpcap reports a truncated last record as an error; the packets before it are good.
-            ++problems_[gzip_ && !gzip_->error.empty() ? "gzip_bad_data" : "pcap_truncated_file"];
+            ++problems_[gzip_ && !gzip_->error.empty() ? kGzipBadData : kPcapTruncatedFile];
             return std::nullopt;
         }
         if (rc != 1) continue;
@@ -351,17 +351,13 @@ std::optional<UdpDatagram> PcapUdpReader::next() {
 }
 
 bool looks_like_pcap(const std::string& path) {
+    // zlib reads a file that is not gzip data as it is ("transparent" reading): one path for both.
+    gzFile gz = gzopen(path.c_str(), "rb");
+    if (gz == nullptr) return false;
     unsigned char m[4] = {0, 0, 0, 0};
-    if (starts_with_gzip_magic(path)) {
-        gzFile gz = gzopen(path.c_str(), "rb");
-        if (gz == nullptr) return false;
-        const int got = gzread(gz, m, 4);
-        gzclose(gz);
-        return got == 4 && is_capture_magic(m);
-    }
-    std::ifstream in(path, std::ios::binary);
-    if (!in.read(reinterpret_cast<char*>(m), 4)) return false;
-    return is_capture_magic(m);
+    const int got = gzread(gz, m, 4);
+    gzclose(gz);
+    return got == 4 && is_capture_magic(m);
 }
 
 }  // namespace lodestar::io

@@ -65,6 +65,11 @@ private:
     std::map<std::string, std::uint64_t> problems_;
 };
 
+/// PcapUdpReader::problems() keys of a capture that ends in a damaged record: cut short, or gzip data that do not
+/// inflate. The packets before it are read.
+inline constexpr const char* kPcapTruncatedFile = "pcap_truncated_file";
+inline constexpr const char* kGzipBadData = "gzip_bad_data";
+
 /// Reads UDP datagrams from a pcap or pcapng file in capture order.
 class PcapUdpReader {
 public:
@@ -80,7 +85,7 @@ public:
     PcapUdpReader& operator=(const PcapUdpReader&) = delete;
 
     /// The next datagram passing the filter, or nothing at the end of the file. A truncated last record
-    /// ends the file (counted as "pcap_truncated_file").
+    /// ends the file (counted as kPcapTruncatedFile, or kGzipBadData where the gzip data broke off).
     std::optional<UdpDatagram> next();
     /// Reasons -> counts of packets skipped (link layer, IP, UDP, reassembly).
     std::map<std::string, std::uint64_t> problems() const;
