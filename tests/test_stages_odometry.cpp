@@ -316,6 +316,34 @@ TEST_CASE("bounded submap and description") {
     CHECK_THROWS_AS(Odometry(preset_config("simulator")), std::invalid_argument);  // not resolved
 }
 
+TEST_CASE("keyframes keep their spacing with a one-keyframe submap") {
+    // The first full revolution after the first keyframe is a keyframe; after that only the spacing decides,
+    // whatever the submap's size (with one keyframe it always holds one, and every frame became a keyframe).
+    Config config = odometry_config();
+    config.registration.submap_keyframes = 1;
+    Odometry odometry(config);
+    const auto world = test::marine_world();
+    std::mt19937 rng(8);
+    const int frames = 12;
+    const double step_m = 15.0;
+    int keyframes = 0;
+    for (int i = 0; i < frames; ++i) {
+        OdometryInput in;
+        in.seq = static_cast<std::uint64_t>(i);
+        in.stamp_s = i * kPeriod;
+        in.points = test::scan_world(world, {i * step_m, 0.0, 0.0}, rng);
+        const OdometryOutput out = odometry.process(in);
+        CHECK(out.status != OdometryOutput::Status::Failed);
+        keyframes += out.keyframe ? 1 : 0;
+    }
+    const int spaced = static_cast<int>((frames - 1) * step_m / config.registration.keyframe_distance_m);
+    MESSAGE("one-keyframe submap: " << keyframes << " keyframes of " << frames << " frames, spacing "
+                                    << config.registration.keyframe_distance_m << " m");
+    CHECK(keyframes >= 2);
+    CHECK(keyframes <= spaced + 2);
+    CHECK(odometry.keyframe_count() == 1);
+}
+
 namespace {
 
 /// Per-azimuth acquisition times of an image published at `stamp` by an antenna turning clockwise continuously

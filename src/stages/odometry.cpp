@@ -577,7 +577,10 @@ bool Odometry::is_keyframe(const Pose2& T_world_body, bool full_revolution) cons
     // The first keyframe is taken before any velocity is known (its sweep not de-skewed, or de-skewed with a
     // guess): the first full revolution registered after it is a keyframe too, whatever the spacing. (A partial
     // scan is not: its keyframe would hold less than a revolution of de-skewed points.)
-    if (submap_.size() < 2 && full_revolution) return true;
+    // The first keyframe is the origin (first_frame); with submap_keyframes 1 the submap always holds one, so the
+    // size alone does not say that the only keyframe is still the first.
+    const Pose2 last = submap_.last_pose();
+    if (full_revolution && submap_.size() == 1 && last.distance() == 0.0 && last.yaw == 0.0) return true;
     const Pose2 since = submap_.last_pose().inverse() * T_world_body;
     return since.distance() > config_.registration.keyframe_distance_m ||
            std::abs(since.yaw) > deg_to_rad(config_.registration.keyframe_rotation_deg);
